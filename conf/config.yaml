@@ -1,0 +1,24 @@
+# fpid: compose plant, controller, simulation, fitness and PSO; add an experiment with +experiment=NAME.
+defaults:
+  - plant: auv_depth
+  - controller: fuzzy_pid
+  - sim: step
+  - fitness: paper
+  - pso: paper
+  - _self_
+
+experiment_name: default
+seed: 0          # every random choice (swarm, sensor noise) flows from this
+workers: 2       # processes evaluating the swarm
+resume: false    # continue from checkpoint.* in hydra.run.dir
+debug: false     # show tracebacks for configuration errors
+progress: true   # progress bar over PSO iterations
+
+hydra:
+  run:
+    dir: runs/${experiment_name}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: runs/multirun/${experiment_name}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

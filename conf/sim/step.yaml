@@ -1,0 +1,8 @@
+dt: 0.001       # s, control and ZOH sample time
+duration: 10.0  # s
+step: 1.0       # m, depth command applied at t = 0 from rest
+staircase: []   # [[time_s, depth_m], ...] replaces the step when given
+disturbance:
+  amplitude: 0.0   # rudder-equivalent units, wave-like sinusoid at the plant input
+  frequency: 0.5   # Hz
+  noise_std: 0.0   # m, Gaussian depth-sensor noise

@@ -1,0 +1,270 @@
+"""Typed, validated settings built from a composed config; every error names its key."""
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fpid.plant import check_transfer_function, deviate
+
+PARAMETER_NAMES = ("kp0", "ki0", "kd0", "ke", "kec", "ku")
+WEIGHT_NAMES = ("itae", "energy", "overshoot", "settling_time", "saturation")
+
+
+def _plain(cfg) -> dict:
+    """A plain nested dict from a DictConfig or a mapping."""
+    try:
+        from omegaconf import DictConfig, OmegaConf
+
+        if isinstance(cfg, DictConfig):
+            return OmegaConf.to_container(cfg, resolve=True)
+    except ImportError:  # pragma: no cover - omegaconf ships with hydra-core
+        pass
+    if not isinstance(cfg, Mapping):
+        raise ValueError(f"config: expected a mapping, got {type(cfg).__name__}")
+    return dict(cfg)
+
+
+def _section(cfg: Mapping, key: str) -> Mapping:
+    """The sub-mapping at key; ValueError naming it when missing."""
+    value = cfg.get(key.rsplit(".", 1)[-1]) if isinstance(cfg, Mapping) else None
+    if not isinstance(value, Mapping):
+        raise ValueError(f"{key}: missing section (expected a mapping)")
+    return value
+
+
+def number(section: Mapping, key: str, path: str, *, minimum=None, above=None, integer=False, default=None):
+    """A finite number at section[key] with optional bounds; ValueError naming path.key."""
+    full = f"{path}.{key}" if path else key
+    value = section.get(key, default)
+    if value is None or isinstance(value, bool):
+        raise ValueError(f"{full}: expected a number, got {value!r}")
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{full}: expected a number, got {value!r}") from None
+    if not math.isfinite(value):
+        raise ValueError(f"{full}: expected a finite number, got {value}")
+    if integer and value != int(value):
+        raise ValueError(f"{full}: expected a whole number, got {value}")
+    if minimum is not None and value < minimum:
+        raise ValueError(f"{full}: expected a number >= {minimum}, got {value:g}")
+    if above is not None and value <= above:
+        raise ValueError(f"{full}: expected a number > {above}, got {value:g}")
+    return int(value) if integer else value
+
+
+@dataclass(frozen=True)
+class PlantSettings:
+    """Transfer function coefficients (highest power first) after deviation."""
+
+    num: tuple
+    den: tuple
+    deviation: dict
+
+    @classmethod
+    def parse(cls, cfg: Mapping) -> "PlantSettings":
+        """Validated plant settings from cfg['plant']."""
+        section = _section(cfg, "plant")
+        num, den = check_transfer_function(section.get("num"), section.get("den"))
+        deviation = dict(section.get("deviation") or {})
+        num, den = deviate(num, den, deviation)
+        return cls(tuple(num), tuple(den), deviation)
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Fuzzy PID law: base point, output scales, saturation (rudder units), derivative filter (s)."""
+
+    baseline: np.ndarray
+    output_scales: np.ndarray
+    u_max: float
+    derivative_filter: float
+    derivative_kick: bool
+
+    @classmethod
+    def parse(cls, cfg: Mapping) -> "ControllerSettings":
+        """Validated controller settings from cfg['controller']."""
+        section = _section(cfg, "controller")
+        baseline = np.array([number(section, name, "controller") for name in PARAMETER_NAMES])
+        scales_section = _section(section, "controller.output_scales")
+        scales = np.array([number(scales_section, k, "controller.output_scales") for k in ("kp", "ki", "kd")])
+        return cls(
+            baseline=baseline,
+            output_scales=scales,
+            u_max=number(section, "u_max", "controller", above=0.0),
+            derivative_filter=number(section, "derivative_filter", "controller", minimum=0.0),
+            derivative_kick=bool(section.get("derivative_kick", False)),
+        )
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """Time grid (s), depth command (m), staircase, input disturbance and sensor noise."""
+
+    dt: float
+    duration: float
+    step: float
+    staircase: tuple = ()
+    disturbance_amplitude: float = 0.0
+    disturbance_frequency: float = 0.0
+    noise_std: float = 0.0
+
+    @property
+    def samples(self) -> int:
+        """Number of samples t = 0, dt, ..., duration."""
+        return int(round(self.duration / self.dt)) + 1
+
+    @classmethod
+    def parse(cls, cfg: Mapping) -> "SimSettings":
+        """Validated simulation settings from cfg['sim']."""
+        section = _section(cfg, "sim")
+        dt = number(section, "dt", "sim", above=0.0)
+        duration = number(section, "duration", "sim", above=0.0)
+        if duration < dt:
+            raise ValueError(f"sim.duration: expected at least sim.dt = {dt:g} s, got {duration:g}")
+        step = number(section, "step", "sim")
+        if step == 0.0:
+            raise ValueError("sim.step: expected a non-zero depth command (m), got 0")
+        staircase = []
+        for index, stage in enumerate(section.get("staircase") or []):
+            if not isinstance(stage, (list, tuple)) or len(stage) != 2:
+                raise ValueError(f"sim.staircase[{index}]: expected [time_s, depth_m], got {stage!r}")
+            time = number({"t": stage[0]}, "t", f"sim.staircase[{index}]", minimum=0.0)
+            depth = number({"d": stage[1]}, "d", f"sim.staircase[{index}]")
+            staircase.append((time, depth))
+        if staircase and staircase[-1][1] == 0.0:
+            raise ValueError("sim.staircase: the final depth must be non-zero")
+        disturbance = dict(section.get("disturbance") or {})
+        return cls(
+            dt=dt,
+            duration=duration,
+            step=step,
+            staircase=tuple(sorted(staircase)),
+            disturbance_amplitude=number(disturbance, "amplitude", "sim.disturbance", minimum=0.0, default=0.0),
+            disturbance_frequency=number(disturbance, "frequency", "sim.disturbance", minimum=0.0, default=0.0),
+            noise_std=number(disturbance, "noise_std", "sim.disturbance", minimum=0.0, default=0.0),
+        )
+
+
+@dataclass(frozen=True)
+class FitnessSettings:
+    """Eq. 7 weights, tolerances (fractions), penalty factor and metric thresholds."""
+
+    weights: dict
+    overshoot_tolerance: float
+    energy_tolerance: float
+    saturation_tolerance: float | None
+    penalty: float
+    settling_band: float
+    saturation_fraction: float
+    settling_time_scale: float | None
+    divergence_penalty: float
+
+    @classmethod
+    def parse(cls, cfg: Mapping) -> "FitnessSettings":
+        """Validated fitness settings from cfg['fitness']."""
+        section = _section(cfg, "fitness")
+        weights_section = _section(section, "fitness.weights")
+        unknown = set(weights_section) - set(WEIGHT_NAMES)
+        if unknown:
+            raise ValueError(f"fitness.weights.{sorted(unknown)[0]}: unknown; expected one of {WEIGHT_NAMES}")
+        weights = {name: number(weights_section, name, "fitness.weights", minimum=0.0) for name in WEIGHT_NAMES}
+        saturation_tolerance = section.get("saturation_tolerance")
+        scale = section.get("settling_time_scale")
+        return cls(
+            weights=weights,
+            overshoot_tolerance=number(section, "overshoot_tolerance", "fitness", minimum=0.0),
+            energy_tolerance=number(section, "energy_tolerance", "fitness", minimum=0.0),
+            saturation_tolerance=None
+            if saturation_tolerance is None
+            else number(section, "saturation_tolerance", "fitness", minimum=0.0),
+            penalty=number(section, "penalty", "fitness", minimum=0.0),
+            settling_band=number(section, "settling_band", "fitness", above=0.0),
+            saturation_fraction=number(section, "saturation_fraction", "fitness", above=0.0),
+            settling_time_scale=None if scale is None else number(section, "settling_time_scale", "fitness", above=0.0),
+            divergence_penalty=number(section, "divergence_penalty", "fitness", above=0.0),
+        )
+
+
+@dataclass(frozen=True)
+class PsoSettings:
+    """Swarm size, iterations, coefficients, velocity clamp (fraction of range), bounds, policies."""
+
+    swarm_size: int
+    iterations: int
+    inertia_start: float
+    inertia_end: float
+    c1: float
+    c2: float
+    velocity_clamp: float
+    bounds_policy: str
+    selection: str
+    include_baseline: bool
+    bounds: np.ndarray = field(repr=False)
+
+    @classmethod
+    def parse(cls, cfg: Mapping) -> "PsoSettings":
+        """Validated PSO settings from cfg['pso']."""
+        section = _section(cfg, "pso")
+        bounds_section = _section(section, "pso.bounds")
+        bounds = np.empty((len(PARAMETER_NAMES), 2))
+        for row, name in enumerate(PARAMETER_NAMES):
+            pair = bounds_section.get(name)
+            if not isinstance(pair, (list, tuple)) or len(pair) != 2:
+                raise ValueError(f"pso.bounds.{name}: expected [lo, hi], got {pair!r}")
+            lo = number({"lo": pair[0]}, "lo", f"pso.bounds.{name}")
+            hi = number({"hi": pair[1]}, "hi", f"pso.bounds.{name}")
+            if lo > hi:
+                raise ValueError(f"pso.bounds.{name}: lo = {lo:g} is above hi = {hi:g}")
+            bounds[row] = lo, hi
+        inertia = _section(section, "pso.inertia")
+        policy = section.get("bounds_policy", "clip")
+        if policy not in ("clip", "reflect"):
+            raise ValueError(f"pso.bounds_policy: expected clip or reflect, got {policy!r}")
+        selection = section.get("selection", "penalty")
+        if selection not in ("penalty", "feasibility_first"):
+            raise ValueError(f"pso.selection: expected penalty or feasibility_first, got {selection!r}")
+        return cls(
+            swarm_size=number(section, "swarm_size", "pso", minimum=1, integer=True),
+            iterations=number(section, "iterations", "pso", minimum=0, integer=True),
+            inertia_start=number(inertia, "start", "pso.inertia", minimum=0.0),
+            inertia_end=number(inertia, "end", "pso.inertia", minimum=0.0),
+            c1=number(section, "c1", "pso", minimum=0.0),
+            c2=number(section, "c2", "pso", minimum=0.0),
+            velocity_clamp=number(section, "velocity_clamp", "pso", above=0.0),
+            bounds_policy=policy,
+            selection=selection,
+            include_baseline=bool(section.get("include_baseline", True)),
+            bounds=bounds,
+        )
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Everything one run needs, validated before any work starts."""
+
+    plant: PlantSettings
+    controller: ControllerSettings
+    sim: SimSettings
+    fitness: FitnessSettings
+    pso: PsoSettings
+    seed: int
+    workers: int
+
+    @classmethod
+    def parse(cls, cfg) -> "Settings":
+        """Validate a composed config (DictConfig or mapping); raises ValueError naming the key."""
+        if isinstance(cfg, Settings):
+            return cfg
+        cfg = _plain(cfg)
+        return cls(
+            plant=PlantSettings.parse(cfg),
+            controller=ControllerSettings.parse(cfg),
+            sim=SimSettings.parse(cfg),
+            fitness=FitnessSettings.parse(cfg),
+            pso=PsoSettings.parse(cfg),
+            seed=number(cfg, "seed", "", minimum=0, integer=True, default=0),
+            workers=number(cfg, "workers", "", minimum=1, integer=True, default=1),
+        )

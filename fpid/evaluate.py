@@ -1,0 +1,89 @@
+"""Process pool that evaluates a swarm in chunks, one chunk per worker, workers started once."""
+
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+
+import numpy as np
+
+_problem = None
+
+
+def _start_worker(problem) -> None:
+    """Keep the problem in the worker and load the compiled kernel once."""
+    global _problem
+    _problem = problem
+    _problem.raw_metrics(problem.baseline)
+
+
+def _evaluate_chunk(X: np.ndarray) -> np.ndarray:
+    """Kernel metrics of one chunk in a worker."""
+    return _problem.raw_metrics(X)
+
+
+class WorkerError(RuntimeError):
+    """A worker died or failed while evaluating a chunk."""
+
+
+class Evaluator:
+    """Evaluate X (n, 6) -> raw metrics (n, 6) over a pool of `workers` processes."""
+
+    def __init__(self, problem, workers: int = 2, start_method: str | None = None):
+        if workers < 1:
+            raise ValueError(f"workers: expected a whole number >= 1, got {workers}")
+        self.problem = problem
+        self.workers = workers
+        self._pool = None
+        available = multiprocessing.get_all_start_methods()
+        self.start_method = start_method or ("fork" if "fork" in available else "spawn")
+        if workers > 1:
+            self._pool = self._start()
+
+    def _start(self) -> ProcessPoolExecutor:
+        """A fresh pool (fork by default: works from scripts, inherits the compiled kernel)."""
+        context = multiprocessing.get_context(self.start_method)
+        pool = ProcessPoolExecutor(self.workers, mp_context=context, initializer=_start_worker,
+                                   initargs=(self.problem,))
+        list(pool.map(_evaluate_chunk, [self.problem.baseline[None]] * self.workers))
+        return pool
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        """Raw metrics for X, identical to a single-process evaluation bit for bit."""
+        if self._pool is None:
+            return self.problem.raw_metrics(X)
+        chunks = [chunk for chunk in np.array_split(X, self.workers) if chunk.shape[0]]
+        futures = [self._pool.submit(_evaluate_chunk, chunk) for chunk in chunks]
+        results = []
+        for index, future in enumerate(futures):
+            try:
+                results.append(future.result())
+            except BrokenProcessPool:
+                results = self._retry(chunks, index, results)
+                break
+        return np.concatenate(results)
+
+    def _retry(self, chunks, failed: int, done: list) -> list:
+        """Restart the pool once after a worker died and redo the chunks from `failed` on."""
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._start()
+        try:
+            rest = [self._pool.submit(_evaluate_chunk, chunk).result() for chunk in chunks[failed:]]
+        except BrokenProcessPool:
+            self.close()
+            raise WorkerError(
+                f"a worker died twice while evaluating chunk {failed} of {len(chunks)} "
+                f"({chunks[failed].shape[0]} particles); out of memory or killed?"
+            ) from None
+        return done + rest
+
+    def close(self) -> None:
+        """Shut the pool down and forget it."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

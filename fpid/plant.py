@@ -1,0 +1,66 @@
+"""Depth plant: rudder angle to depth transfer function, deviations, exact ZOH discretisation."""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+
+@dataclass(frozen=True)
+class DiscretePlant:
+    """x[k+1] = A x[k] + B u[k], z[k] = C x[k]; strictly proper, sampled at dt (s)."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    dt: float
+
+
+def check_transfer_function(num, den, key: str = "plant") -> tuple[np.ndarray, np.ndarray]:
+    """Validated (num, den) coefficient arrays, highest power first; ValueError naming the key."""
+    try:
+        num = np.atleast_1d(np.asarray(num, dtype=float))
+        den = np.atleast_1d(np.asarray(den, dtype=float))
+    except (TypeError, ValueError):
+        raise ValueError(f"{key}.num/{key}.den: expected lists of numbers") from None
+    if num.ndim != 1 or num.size == 0 or not np.all(np.isfinite(num)):
+        raise ValueError(f"{key}.num: expected a non-empty list of finite coefficients, got {num.tolist()}")
+    if den.ndim != 1 or den.size == 0 or not np.all(np.isfinite(den)):
+        raise ValueError(f"{key}.den: expected a non-empty list of finite coefficients, got {den.tolist()}")
+    den = np.trim_zeros(den, "f")
+    num = np.trim_zeros(num, "f")
+    if den.size == 0:
+        raise ValueError(f"{key}.den: the denominator is zero")
+    if num.size == 0:
+        raise ValueError(f"{key}.num: the numerator is zero")
+    if num.size >= den.size:
+        raise ValueError(
+            f"{key}.num: order {num.size - 1} must be below the denominator's order {den.size - 1} (strictly proper)"
+        )
+    return num, den
+
+
+def deviate(num, den, deviation: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Scale the numerator by 1+gain and each den_sK coefficient by 1+den_sK (fractions)."""
+    num = np.array(num, dtype=float)
+    den = np.array(den, dtype=float)
+    order = den.size - 1
+    for name, value in (deviation or {}).items():
+        value = float(value)
+        if not np.isfinite(value) or value <= -1.0:
+            raise ValueError(f"plant.deviation.{name}: expected a finite fraction > -1, got {value}")
+        if name == "gain":
+            num = num * (1.0 + value)
+        elif name.startswith("den_s") and name[5:].isdigit() and int(name[5:]) < order:
+            den[order - int(name[5:])] *= 1.0 + value
+        else:
+            raise ValueError(f"plant.deviation.{name}: unknown; expected gain or den_s0..den_s{order - 1}")
+    return num, den
+
+
+def discretise(num, den, dt: float) -> DiscretePlant:
+    """Exact zero-order-hold discretisation of num/den at step dt (s)."""
+    num, den = check_transfer_function(num, den)
+    A, B, C, D = signal.tf2ss(num, den)
+    Ad, Bd, Cd, _, _ = signal.cont2discrete((A, B, C, D), dt, method="zoh")
+    return DiscretePlant(np.ascontiguousarray(Ad), np.ascontiguousarray(Bd[:, 0]), np.ascontiguousarray(Cd[0]), dt)

@@ -1,0 +1,39 @@
+"""Command, disturbance and sensor-noise sequences on the simulation grid."""
+
+import numpy as np
+
+from fpid.config import SimSettings
+
+
+def random_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """Independent generators for the swarm and for sensor noise, both drawn from seed."""
+    swarm, noise = np.random.SeedSequence(seed).spawn(2)
+    return np.random.default_rng(swarm), np.random.default_rng(noise)
+
+
+def times(sim: SimSettings) -> np.ndarray:
+    """Sample times t_k = k dt (s), k = 0..N."""
+    return np.arange(sim.samples) * sim.dt
+
+
+def reference(sim: SimSettings) -> np.ndarray:
+    """Depth command (m): a step at t = 0, or the staircase's [time, depth] stages (0 before the first)."""
+    t = times(sim)
+    if not sim.staircase:
+        return np.full(t.shape, sim.step)
+    command = np.zeros(t.shape)
+    for start, depth in sim.staircase:
+        command[t >= start - 1e-12] = depth
+    return command
+
+
+def disturbance(sim: SimSettings) -> np.ndarray:
+    """Wave-like input disturbance (rudder units): amplitude * sin(2 pi f t)."""
+    return sim.disturbance_amplitude * np.sin(2.0 * np.pi * sim.disturbance_frequency * times(sim))
+
+
+def noise(sim: SimSettings, generator: np.random.Generator) -> np.ndarray:
+    """Gaussian depth-sensor noise (m) with standard deviation sim.noise_std."""
+    if sim.noise_std == 0.0:
+        return np.zeros(sim.samples)
+    return generator.normal(0.0, sim.noise_std, sim.samples)

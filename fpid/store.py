@@ -1,0 +1,136 @@
+"""Run files: atomic Parquet, MCAP traces (JSON + jsonschema), checkpoints, and readers."""
+
+import json
+import os
+import pickle
+import tempfile
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+from fpid.kernel import TRACE_FIELDS
+
+CONTROLLERS = ("pid", "fuzzy_pid", "pso_fuzzy_pid")
+TABLES = ("metrics", "params", "history")
+CHECKPOINT = "checkpoint.pkl"
+STATE_SCHEMA = {
+    "title": "fpid.ControllerState",
+    "description": "One control step: t (s), r, z, e (m), ec (m/s), u (rudder units), kp, ki, kd.",
+    "type": "object",
+    "properties": {name: {"type": "number"} for name in TRACE_FIELDS},
+    "required": list(TRACE_FIELDS),
+}
+
+
+class RunFileError(ValueError):
+    """A run file is missing, truncated or unreadable."""
+
+
+@contextmanager
+def atomic_path(path: Path):
+    """Yield a temporary path beside `path`; rename it onto `path` only if the block succeeds."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(handle)
+    try:
+        yield Path(temporary)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def write_table(frame: pd.DataFrame, path: Path) -> None:
+    """Write a DataFrame to Parquet atomically."""
+    with atomic_path(path) as temporary:
+        frame.to_parquet(temporary, index=False)
+
+
+def read_table(path: Path) -> pd.DataFrame:
+    """Read a Parquet file; RunFileError naming it when missing or damaged."""
+    path = Path(path)
+    if not path.is_file():
+        raise RunFileError(f"{path}: missing")
+    try:
+        return pd.read_parquet(path)
+    except Exception as error:
+        raise RunFileError(f"{path}: unreadable Parquet ({error.__class__.__name__}: {error})") from None
+
+
+def write_traces(traces: dict[str, pd.DataFrame], path: Path) -> None:
+    """Write one /<controller>/state topic per trace, a JSON message per step, log_time in sim ns."""
+    with atomic_path(path) as temporary, open(temporary, "wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="", library="fpid")
+        schema = writer.register_schema(name=STATE_SCHEMA["title"], encoding="jsonschema",
+                                        data=json.dumps(STATE_SCHEMA).encode())
+        for controller, frame in traces.items():
+            channel = writer.register_channel(topic=f"/{controller}/state", message_encoding="json",
+                                              schema_id=schema)
+            columns = list(TRACE_FIELDS)
+            for sequence, row in enumerate(frame[columns].itertuples(index=False, name=None)):
+                log_time = int(round(row[0] * 1e9))
+                data = json.dumps(dict(zip(columns, row)), allow_nan=False).encode()
+                writer.add_message(channel, log_time=log_time, data=data, publish_time=log_time, sequence=sequence)
+        writer.finish()
+
+
+def read_traces(path: Path) -> dict[str, pd.DataFrame]:
+    """Traces back from MCAP: {controller: DataFrame of TRACE_FIELDS}; RunFileError when damaged."""
+    path = Path(path)
+    if not path.is_file():
+        raise RunFileError(f"{path}: missing")
+    rows: dict[str, list] = {}
+    try:
+        with open(path, "rb") as stream:
+            reader = make_reader(stream)
+            for _, channel, message in reader.iter_messages(log_time_order=False):
+                controller = channel.topic.strip("/").split("/")[0]
+                rows.setdefault(controller, []).append(json.loads(message.data))
+    except Exception as error:
+        raise RunFileError(f"{path}: unreadable MCAP ({error.__class__.__name__}: {error})") from None
+    return {name: pd.DataFrame(values, columns=list(TRACE_FIELDS)) for name, values in rows.items()}
+
+
+def write_checkpoint(state: dict, path: Path) -> None:
+    """Pickle a tuning checkpoint atomically."""
+    with atomic_path(path) as temporary, open(temporary, "wb") as stream:
+        pickle.dump(state, stream, protocol=pickle.HIGHEST_PROTOCOL)
+
+
+def read_checkpoint(path: Path) -> dict:
+    """A checkpoint written by write_checkpoint; RunFileError when missing or damaged."""
+    path = Path(path)
+    if not path.is_file():
+        raise RunFileError(f"{path}: missing (nothing to resume)")
+    try:
+        with open(path, "rb") as stream:
+            return pickle.load(stream)
+    except Exception as error:
+        raise RunFileError(f"{path}: unreadable checkpoint ({error.__class__.__name__})") from None
+
+
+@dataclass
+class Run:
+    """A run read back: metrics, params, history DataFrames and traces per controller."""
+
+    directory: Path
+    metrics: pd.DataFrame
+    params: pd.DataFrame
+    history: pd.DataFrame
+    traces: dict
+
+
+def read_run(directory) -> Run:
+    """Read every file of a run directory; RunFileError naming the first missing or damaged one."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise RunFileError(f"{directory}: not a run directory")
+    tables = {name: read_table(directory / f"{name}.parquet") for name in TABLES}
+    return Run(directory, tables["metrics"], tables["params"], tables["history"],
+               read_traces(directory / "traces.mcap"))
