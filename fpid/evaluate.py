@@ -51,7 +51,8 @@ class Evaluator:
         """Raw metrics for X, identical to a single-process evaluation bit for bit."""
         if self._pool is None:
             return self.problem.raw_metrics(X)
-        chunks = [chunk for chunk in np.array_split(X, self.workers) if chunk.shape[0]]
+        order = np.concatenate([np.arange(start, X.shape[0], self.workers) for start in range(self.workers)])
+        chunks = [chunk for chunk in np.array_split(X[order], self.workers) if chunk.shape[0]]
         futures = [self._pool.submit(_evaluate_chunk, chunk) for chunk in chunks]
         results = []
         for index, future in enumerate(futures):
@@ -60,7 +61,9 @@ class Evaluator:
             except BrokenProcessPool:
                 results = self._retry(chunks, index, results)
                 break
-        return np.concatenate(results)
+        metrics = np.empty((X.shape[0], results[0].shape[1]))
+        metrics[order] = np.concatenate(results)
+        return metrics
 
     def _retry(self, chunks, failed: int, done: list) -> list:
         """Restart the pool once after a worker died and redo the chunks from `failed` on."""

@@ -45,6 +45,38 @@ def membership(x) -> np.ndarray:
     return np.clip(1.0 - np.abs(x[..., None] - peaks), 0.0, 1.0)
 
 
+SLOTS = 4  # at most four distinct consequent sets fire in one input cell
+SLOT_FIELDS = 11  # corner masks (4), area w(c1 - c2 w), moment w(m1 + w(m2 + m3 w)), adjacency, overlap centre
+CELL_FIELDS = 1 + SLOTS * SLOT_FIELDS  # slot count, then the slots
+
+
+def build_slot_table(rules: np.ndarray) -> np.ndarray:
+    """Per output and input cell (3, 6, 6): count and slots of the distinct fired sets, flattened.
+
+    A fired set k (peak k - 3) clipped at w has area w(c1 - c2 w) and moment w(m1 + w(m2 + m3 w)):
+    a full triangle inside the universe, a half one at either end; adjacent sets overlap on
+    the unit interval between their peaks by h - h^2, h = min(w_left, w_right, 1/2).
+    """
+    table = np.zeros((3, 6, 6, CELL_FIELDS))
+    for o, i, j in np.ndindex(3, 6, 6):
+        corners = (rules[o, i, j], rules[o, i + 1, j], rules[o, i, j + 1], rules[o, i + 1, j + 1])
+        distinct = sorted(set(int(c) for c in corners))
+        table[o, i, j, 0] = len(distinct)
+        for slot, k in enumerate(distinct):
+            row = table[o, i, j, 1 + slot * SLOT_FIELDS: 1 + (slot + 1) * SLOT_FIELDS]
+            peak = k - UNIVERSE
+            sign = 1.0 if k == 0 else (-1.0 if k == 6 else 0.0)
+            c1, c2 = (1.0, 0.5) if sign else (2.0, 1.0)
+            row[:4] = [1.0 if c == k else 0.0 for c in corners]
+            row[4:9] = c1, c2, peak * c1 + 0.5 * sign, -peak * c2 - 0.5 * sign, sign / 6.0
+            row[9] = 1.0 if slot > 0 and distinct[slot - 1] == k - 1 else 0.0
+            row[10] = peak - 0.5
+    return table.ravel()
+
+
+SLOT_TABLE = build_slot_table(RULES)
+
+
 @njit(cache=True, inline="always")
 def _left_set(x):
     """Index of the left one of the two active sets at x, and x's fraction towards the right one."""
@@ -54,27 +86,8 @@ def _left_set(x):
 
 
 @njit(cache=True, inline="always")
-def _centroid(strengths):
-    """Exact centroid over [-3, 3] of the max of unit triangles clipped at strengths (7,)."""
-    area = 0.0
-    moment = 0.0
-    for m in range(6):
-        a = strengths[m]
-        b = strengths[m + 1]
-        if a == 0.0 and b == 0.0:
-            continue
-        h = min(a, b, 0.5)
-        overlap = h - h * h
-        piece = a + b - 0.5 * (a * a + b * b) - overlap
-        local = 0.5 * a - 0.5 * a * a + a * a * a / 6.0 + 0.5 * b - b * b * b / 6.0 - 0.5 * overlap
-        area += piece
-        moment += local + (m - UNIVERSE) * piece
-    return moment / area
-
-
-@njit(cache=True, inline="always")
-def infer_scalar(e, ec, rules, strengths, out):
-    """Corrections (dKp, dKi, dKd) into out (3,) for normalised e, ec; strengths is (3, 7) scratch."""
+def infer_scalar(e, ec, table, out):
+    """Corrections (dKp, dKi, dKd) into out (3,) for normalised e, ec: exact centroid, closed form."""
     i, fe = _left_set(e)
     j, fc = _left_set(ec)
     w00 = min(1.0 - fe, 1.0 - fc)
@@ -82,26 +95,26 @@ def infer_scalar(e, ec, rules, strengths, out):
     w01 = min(1.0 - fe, fc)
     w11 = min(fe, fc)
     for o in range(3):
-        s = strengths[o]
-        for k in range(7):
-            s[k] = 0.0
-        k = rules[o, i, j]
-        s[k] = max(s[k], w00)
-        k = rules[o, i + 1, j]
-        s[k] = max(s[k], w10)
-        k = rules[o, i, j + 1]
-        s[k] = max(s[k], w01)
-        k = rules[o, i + 1, j + 1]
-        s[k] = max(s[k], w11)
-        out[o] = _centroid(s)
+        cell = ((o * 6 + i) * 6 + j) * CELL_FIELDS
+        area = 0.0
+        moment = 0.0
+        previous = 0.0
+        for s in range(int(table[cell])):
+            f = cell + 1 + s * SLOT_FIELDS
+            w = max(max(table[f] * w00, table[f + 1] * w10), max(table[f + 2] * w01, table[f + 3] * w11))
+            h = min(min(previous, w), 0.5) * table[f + 9]
+            overlap = h - h * h
+            area += w * (table[f + 4] - table[f + 5] * w) - overlap
+            moment += w * (table[f + 6] + w * (table[f + 7] + table[f + 8] * w)) - table[f + 10] * overlap
+            previous = w
+        out[o] = moment / area
 
 
 @njit(cache=True)
-def _infer_flat(e, ec, rules, out):
+def _infer_flat(e, ec, table, out):
     """Corrections for flat arrays e, ec (n,) into out (n, 3)."""
-    strengths = np.zeros((3, 7))
     for n in range(e.shape[0]):
-        infer_scalar(e[n], ec[n], rules, strengths, out[n])
+        infer_scalar(e[n], ec[n], table, out[n])
 
 
 def infer(e, ec, rules: np.ndarray = RULES) -> np.ndarray:
@@ -110,5 +123,6 @@ def infer(e, ec, rules: np.ndarray = RULES) -> np.ndarray:
     if not (np.all(np.isfinite(e)) and np.all(np.isfinite(ec))):
         raise ValueError("infer: e and ec must be finite")
     out = np.empty(e.shape + (3,))
-    _infer_flat(np.ascontiguousarray(e).ravel(), np.ascontiguousarray(ec).ravel(), rules, out.reshape(-1, 3))
+    table = SLOT_TABLE if rules is RULES else build_slot_table(rules)
+    _infer_flat(np.ascontiguousarray(e).ravel(), np.ascontiguousarray(ec).ravel(), table, out.reshape(-1, 3))
     return out

@@ -8,10 +8,11 @@ from fpid.fuzzy import infer_scalar
 METRICS = ("ITAE", "Ts", "OS", "Eu", "Sr", "diverged")
 TRACE_FIELDS = ("t", "r", "z", "e", "ec", "u", "kp", "ki", "kd")
 DIVERGENCE_BOUND = 1e6
+LANES = 8  # particles stepped together, so their independent dependency chains overlap in the CPU
 
 
 @njit(cache=True)
-def closed_loop(theta, A, B, C, rules, scales, dt, u_max, filter_time, saturation_fraction,
+def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturation_fraction,
                 settling_band, derivative_kick, reference, disturbance, noise, metrics, traces):
     """Simulate theta (n, 6) over len(reference) samples; metrics (n, 6) out, traces (n|0, N+1, 9) out."""
     n_particles = theta.shape[0]
@@ -25,87 +26,116 @@ def closed_loop(theta, A, B, C, rules, scales, dt, u_max, filter_time, saturatio
     bound = DIVERGENCE_BOUND * max(1.0, scale)
     saturation_level = saturation_fraction * u_max
     duration = (n_samples - 1) * dt
-    strengths = np.zeros((3, 7))
-    corrections = np.zeros(3)
-    x = np.zeros(n_states)
+    filter_gain = 1.0 / (filter_time + dt)
+    corrections = np.zeros((LANES, 3))
+    x = np.zeros((LANES, n_states))
     x_next = np.zeros(n_states)
-    for p in range(n_particles):
-        kp0, ki0, kd0, ke, kec, ku = theta[p]
-        x[:] = 0.0
-        integral = 0.0
-        rate = 0.0
-        error_previous = reference[0] - noise[0] if not derivative_kick else 0.0
-        itae = 0.0
-        energy = 0.0
-        saturated = 0
-        peak = 0.0
-        last_outside = -1
-        error_outside = 0.0
-        error_after = 0.0
-        weighted_previous = 0.0
-        diverged = False
+    integral = np.zeros(LANES)
+    rate = np.zeros(LANES)
+    error_previous = np.zeros(LANES)
+    itae = np.zeros(LANES)
+    energy = np.zeros(LANES)
+    saturated = np.zeros(LANES, dtype=np.int64)
+    peak = np.zeros(LANES)
+    last_outside = np.zeros(LANES, dtype=np.int64)
+    error_outside = np.zeros(LANES)
+    error_after = np.zeros(LANES)
+    weighted_previous = np.zeros(LANES)
+    stopped = np.zeros(LANES, dtype=np.bool_)
+    diverged = np.zeros(LANES, dtype=np.bool_)
+    for first in range(0, n_particles, LANES):
+        lanes = min(LANES, n_particles - first)
+        for lane in range(lanes):
+            x[lane, :] = 0.0
+            integral[lane] = 0.0
+            rate[lane] = 0.0
+            error_previous[lane] = 0.0 if derivative_kick else reference[0] - noise[0]
+            itae[lane] = 0.0
+            energy[lane] = 0.0
+            saturated[lane] = 0
+            peak[lane] = 0.0
+            last_outside[lane] = -1
+            error_outside[lane] = 0.0
+            error_after[lane] = 0.0
+            weighted_previous[lane] = 0.0
+            stopped[lane] = False
+            diverged[lane] = False
         for k in range(n_samples):
-            z = 0.0
-            for i in range(n_states):
-                z += C[i] * x[i]
-            if not (abs(z) <= bound):
-                diverged = True
-                break
             t = k * dt
-            true_error = reference[k] - z
-            error = true_error - noise[k]
-            rate = (filter_time * rate + error - error_previous) / (filter_time + dt)
-            error_previous = error
-            infer_scalar(ke * error, kec * rate, rules, strengths, corrections)
-            kp = kp0 + corrections[0] * ku * scales[0]
-            ki = ki0 + corrections[1] * ku * scales[1]
-            kd = kd0 + corrections[2] * ku * scales[2]
-            raw = kp * error + ki * integral + kd * rate
-            u = min(max(raw, -u_max), u_max)
-            if not (abs(raw) >= u_max and error * raw > 0.0):
-                integral += error * dt
-            weighted = t * abs(true_error)
-            if k > 0:
-                itae += 0.5 * dt * (weighted + weighted_previous)
-            weighted_previous = weighted
-            if k == last_outside + 1 and k > 0:
-                error_after = abs(true_error)
-            if abs(true_error) > band:
-                last_outside = k
-                error_outside = abs(true_error)
-            peak = max(peak, direction * (z - final))
-            if record:
-                row = traces[p, k]
-                row[0] = t
-                row[1] = reference[k]
-                row[2] = z
-                row[3] = true_error
-                row[4] = rate
-                row[5] = u
-                row[6] = kp
-                row[7] = ki
-                row[8] = kd
-            if k == n_samples - 1:
-                break
-            energy += u * u * dt
-            if abs(u) >= saturation_level:
-                saturated += 1
-            drive = u + disturbance[k]
-            for i in range(n_states):
-                acc = B[i] * drive
-                for j in range(n_states):
-                    acc += A[i, j] * x[j]
-                x_next[i] = acc
-            x[:] = x_next
-        if diverged or last_outside == n_samples - 1:
-            settling = duration
-        elif last_outside < 0:
-            settling = 0.0
-        else:
-            settling = (last_outside + (error_outside - band) / (error_outside - error_after)) * dt
-        metrics[p, 0] = itae
-        metrics[p, 1] = settling
-        metrics[p, 2] = max(0.0, peak) / scale
-        metrics[p, 3] = energy
-        metrics[p, 4] = saturated / (n_samples - 1)
-        metrics[p, 5] = 1.0 if diverged else 0.0
+            last_sample = k == n_samples - 1
+            for lane in range(lanes):
+                if stopped[lane]:
+                    continue
+                p = first + lane
+                z = 0.0
+                for i in range(n_states):
+                    z += C[i] * x[lane, i]
+                if not (abs(z) <= bound):
+                    diverged[lane] = True
+                    stopped[lane] = True
+                    continue
+                true_error = reference[k] - z
+                error = true_error - noise[k]
+                derivative = (filter_time * rate[lane] + error - error_previous[lane]) * filter_gain
+                rate[lane] = derivative
+                error_previous[lane] = error
+                out = corrections[lane]
+                infer_scalar(theta[p, 3] * error, theta[p, 4] * derivative, table, out)
+                ku = theta[p, 5]
+                kp = theta[p, 0] + out[0] * ku * scales[0]
+                ki = theta[p, 1] + out[1] * ku * scales[1]
+                kd = theta[p, 2] + out[2] * ku * scales[2]
+                raw = kp * error + ki * integral[lane] + kd * derivative
+                u = min(max(raw, -u_max), u_max)
+                if not (abs(raw) >= u_max and error * raw > 0.0):
+                    integral[lane] += error * dt
+                size = abs(true_error)
+                weighted = t * size
+                if k > 0:
+                    itae[lane] += 0.5 * dt * (weighted + weighted_previous[lane])
+                weighted_previous[lane] = weighted
+                if k > 0 and k == last_outside[lane] + 1:
+                    error_after[lane] = size
+                if size > band:
+                    last_outside[lane] = k
+                    error_outside[lane] = size
+                peak[lane] = max(peak[lane], direction * (z - final))
+                if record:
+                    row = traces[p, k]
+                    row[0] = t
+                    row[1] = reference[k]
+                    row[2] = z
+                    row[3] = true_error
+                    row[4] = derivative
+                    row[5] = u
+                    row[6] = kp
+                    row[7] = ki
+                    row[8] = kd
+                if last_sample:
+                    continue
+                energy[lane] += u * u * dt
+                if abs(u) >= saturation_level:
+                    saturated[lane] += 1
+                drive = u + disturbance[k]
+                for i in range(n_states):
+                    acc = B[i] * drive
+                    for j in range(n_states):
+                        acc += A[i, j] * x[lane, j]
+                    x_next[i] = acc
+                for i in range(n_states):
+                    x[lane, i] = x_next[i]
+        for lane in range(lanes):
+            p = first + lane
+            if diverged[lane] or last_outside[lane] == n_samples - 1:
+                settling = duration
+            elif last_outside[lane] < 0:
+                settling = 0.0
+            else:
+                excess = error_outside[lane] - band
+                settling = (last_outside[lane] + excess / (error_outside[lane] - error_after[lane])) * dt
+            metrics[p, 0] = itae[lane]
+            metrics[p, 1] = settling
+            metrics[p, 2] = max(0.0, peak[lane]) / scale
+            metrics[p, 3] = energy[lane]
+            metrics[p, 4] = saturated[lane] / (n_samples - 1)
+            metrics[p, 5] = 1.0 if diverged[lane] else 0.0

@@ -5,7 +5,7 @@ import pandas as pd
 
 from fpid import signals
 from fpid.config import PARAMETER_NAMES, Settings
-from fpid.fuzzy import RULES
+from fpid.fuzzy import SLOT_TABLE
 from fpid.kernel import METRICS, TRACE_FIELDS, closed_loop
 from fpid.plant import discretise
 
@@ -51,7 +51,7 @@ class Problem:
         s = self.settings
         metrics = np.zeros((X.shape[0], len(METRICS)))
         closed_loop(
-            X, self.plant.A, self.plant.B, self.plant.C, RULES, s.controller.output_scales, s.sim.dt,
+            X, self.plant.A, self.plant.B, self.plant.C, SLOT_TABLE, s.controller.output_scales, s.sim.dt,
             s.controller.u_max, s.controller.derivative_filter, s.fitness.saturation_fraction,
             s.fitness.settling_band, s.controller.derivative_kick, self.reference, self.disturbance,
             self.noise, metrics, traces,
