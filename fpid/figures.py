@@ -1,0 +1,85 @@
+"""Run figures: responses, control input, convergence, membership functions, fuzzy surfaces."""
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from fpid.fuzzy import OUTPUTS, TERMS, infer, membership  # noqa: E402
+from fpid.store import atomic_path  # noqa: E402
+
+LABELS = {"pid": "PID", "fuzzy_pid": "fuzzy PID", "pso_fuzzy_pid": "PSO fuzzy PID"}
+
+
+def save(figure, path: Path) -> None:
+    """Save a figure as PNG atomically and close it."""
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, format="png", dpi=120, bbox_inches="tight")
+    plt.close(figure)
+
+
+def traces_figure(traces: dict[str, pd.DataFrame], column: str, ylabel: str, title: str, until: float | None):
+    """One line per controller of a trace column against time."""
+    figure, axis = plt.subplots(figsize=(7, 4))
+    for name, frame in traces.items():
+        axis.plot(frame.t, frame[column], label=LABELS.get(name, name), lw=1.2)
+    if column == "z":
+        first = next(iter(traces.values()))
+        axis.plot(first.t, first.r, "k--", lw=0.8, label="command")
+    if until is not None:
+        axis.set_xlim(0, until)
+    axis.set(xlabel="t (s)", ylabel=ylabel, title=title)
+    axis.grid(alpha=0.3)
+    axis.legend()
+    return figure
+
+
+def convergence_figure(history: pd.DataFrame):
+    """Best J after each PSO iteration."""
+    best = history.groupby("iteration").J.min().cummin()
+    figure, axis = plt.subplots(figsize=(7, 4))
+    axis.plot(best.index, best.to_numpy(), marker=".", lw=1.2)
+    axis.set(xlabel="iteration", ylabel="best J", title="PSO convergence")
+    axis.grid(alpha=0.3)
+    return figure
+
+
+def membership_figure():
+    """The seven triangular sets on the normalised universe."""
+    x = np.linspace(-3, 3, 601)
+    degrees = membership(x)
+    figure, axis = plt.subplots(figsize=(7, 3))
+    for index, term in enumerate(TERMS):
+        axis.plot(x, degrees[:, index], label=term)
+    axis.set(xlabel="normalised e, ec, dK", ylabel="membership", title="Membership functions")
+    axis.legend(ncol=7, fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.25))
+    return figure
+
+
+def surfaces_figure():
+    """The three control surfaces dKp, dKi, dKd over (e, ec)."""
+    grid = np.linspace(-3, 3, 61)
+    e, ec = np.meshgrid(grid, grid, indexing="ij")
+    values = infer(e, ec)
+    figure = plt.figure(figsize=(14, 4.5))
+    for index, name in enumerate(OUTPUTS):
+        axis = figure.add_subplot(1, 3, index + 1, projection="3d")
+        axis.plot_surface(e, ec, values[..., index], cmap="viridis", linewidth=0)
+        axis.set(xlabel="e", ylabel="ec", zlabel=name, title=f"{name}(e, ec)")
+    return figure
+
+
+def write_figures(directory: Path, traces: dict[str, pd.DataFrame], history: pd.DataFrame) -> None:
+    """All run figures into directory/figures/."""
+    folder = Path(directory) / "figures"
+    duration = float(next(iter(traces.values())).t.iloc[-1])
+    until = min(duration, 5.0)
+    save(traces_figure(traces, "z", "depth z (m)", "Depth step response", until), folder / "step_response.png")
+    save(traces_figure(traces, "u", "rudder command u", "Control input", min(duration, 2.0)), folder / "control_input.png")
+    save(convergence_figure(history), folder / "convergence.png")
+    save(membership_figure(), folder / "membership.png")
+    save(surfaces_figure(), folder / "surfaces.png")

@@ -1,0 +1,122 @@
+"""The Hydra app: `python -m fpid.run +experiment=paper` tunes, compares and writes one run."""
+
+import shutil
+import signal
+import sys
+import traceback
+from pathlib import Path
+
+import hydra
+import numpy as np
+import pandas as pd
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+from fpid import figures, store
+from fpid.config import Settings
+from fpid.evaluate import Evaluator
+from fpid.problem import Problem
+from fpid.report import comparison_table
+from fpid.tuning import tune
+
+
+class Interrupted(Exception):
+    """SIGINT or SIGTERM arrived during a run."""
+
+
+def controllers(problem: Problem, tuned: np.ndarray) -> dict[str, np.ndarray]:
+    """The three compared parameter vectors: PID (ku = 0), baseline fuzzy PID, PSO-tuned fuzzy PID."""
+    pid = problem.baseline.copy()
+    pid[5] = 0.0
+    return {"pid": pid, "fuzzy_pid": problem.baseline.copy(), "pso_fuzzy_pid": np.asarray(tuned, dtype=float)}
+
+
+def progress_bar(total: int, enabled: bool):
+    """A tqdm bar over PSO iterations (or None)."""
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc="PSO", unit="it", file=sys.stderr, dynamic_ncols=True)
+
+
+def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
+    """Tune and compare the three controllers, write every run file into directory; metrics back."""
+    directory = Path(directory)
+    problem = Problem(cfg)
+    resume = bool(cfg.get("resume", False))
+    checkpoint = directory / store.CHECKPOINT
+    iterations = problem.settings.pso.iterations
+    bar = progress_bar(iterations + 1, bool(cfg.get("progress", True)))
+
+    def report(iteration, swarm):
+        if bar is not None:
+            bar.n = iteration + 1
+            feasible = swarm.personal_violation[swarm.best_index] == 0
+            bar.set_postfix(best_J=f"{swarm.best_fitness:.4f}", feasible=bool(feasible))
+
+    with Evaluator(problem, problem.settings.workers) as evaluator:
+        try:
+            result = tune(cfg, problem=problem, evaluator=evaluator, checkpoint=checkpoint, resume=resume,
+                          on_iteration=report)
+        finally:
+            if bar is not None:
+                bar.close()
+    parameters = controllers(problem, result.best_theta)
+    names = list(parameters)
+    X = np.vstack([parameters[name] for name in names])
+    metrics = problem.evaluate(X)
+    metrics.insert(0, "controller", names)
+    params = pd.DataFrame(X, columns=list(problem.names))
+    params.insert(0, "controller", names)
+    traces = {name: problem.simulate(parameters[name]) for name in names}
+    store.write_table(result.history, directory / "history.parquet")
+    store.write_traces(traces, directory / "traces.mcap")
+    figures.write_figures(directory, traces, result.history)
+    store.write_table(params, directory / "params.parquet")
+    store.write_table(metrics, directory / "metrics.parquet")
+    print(comparison_table(metrics))
+    print(f"run written to {directory}")
+    return metrics
+
+
+def _raise_interrupt(signum, frame):
+    raise Interrupted(signal.Signals(signum).name)
+
+
+def _discard_if_fresh(directory: Path, resume: bool) -> None:
+    """Remove a run dir this invocation just created when it failed before writing results."""
+    if resume or not directory.is_dir():
+        return
+    if all(entry.name in (".hydra", "run.log") for entry in directory.iterdir()):
+        shutil.rmtree(directory, ignore_errors=True)
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+def main(cfg: DictConfig) -> None:
+    """Entry point: validate, run, and turn bad input or an interrupt into one clear line."""
+    directory = Path(HydraConfig.get().runtime.output_dir)
+    debug = bool(cfg.get("debug", False))
+    resume = bool(cfg.get("resume", False))
+    previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        Settings.parse(cfg)
+        run(cfg, directory)
+    except (ValueError, store.RunFileError) as error:
+        if debug:
+            traceback.print_exc()
+        print(f"fpid: error: {error}", file=sys.stderr)
+        _discard_if_fresh(directory, resume)
+        sys.exit(2)
+    except (Interrupted, KeyboardInterrupt) as error:
+        print(f"\nfpid: interrupted ({error or 'SIGINT'}); the last completed iteration is in "
+              f"{directory / store.CHECKPOINT}.\nfpid: continue with the same overrides plus "
+              f"hydra.run.dir={directory} resume=true", file=sys.stderr)
+        sys.exit(130)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+if __name__ == "__main__":
+    main()

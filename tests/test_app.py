@@ -1,0 +1,80 @@
+"""End to end through the Hydra app: every run file written and read back."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from mcap.reader import make_reader
+
+from fpid import store
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = ["pso.iterations=3", "pso.swarm_size=6", "progress=false"]
+
+
+def run_app(*overrides, check=True):
+    """python -m fpid.run with overrides; the finished process."""
+    result = subprocess.run([sys.executable, "-m", "fpid.run", *overrides], cwd=ROOT, capture_output=True,
+                            text=True, timeout=300)
+    if check:
+        assert result.returncode == 0, result.stderr[-3000:]
+    return result
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    directory = tmp_path_factory.mktemp("app") / "run"
+    result = run_app("+experiment=paper", *SMALL, f"hydra.run.dir={directory}")
+    assert "paper pso_fuzzy_pid" in result.stdout and "change paper" in result.stdout
+    return directory
+
+
+def test_every_file_is_written(run_dir):
+    for name in ("metrics.parquet", "params.parquet", "history.parquet", "traces.mcap", ".hydra/config.yaml"):
+        assert (run_dir / name).is_file(), name
+    for name in ("step_response", "control_input", "convergence", "membership", "surfaces"):
+        assert (run_dir / "figures" / f"{name}.png").stat().st_size > 1000
+    assert not list(run_dir.rglob("*.tmp"))
+
+
+def test_run_reads_back(run_dir):
+    run = store.read_run(run_dir)
+    assert run.metrics.controller.tolist() == ["pid", "fuzzy_pid", "pso_fuzzy_pid"]
+    assert {"ITAE", "Ts", "OS", "Eu", "Sr", "J", "feasible"} <= set(run.metrics.columns)
+    assert run.params.columns.tolist() == ["controller", "kp0", "ki0", "kd0", "ke", "kec", "ku"]
+    assert run.params.ku.iloc[0] == 0.0
+    assert len(run.history) == 4 * 6
+    assert {"iteration", "particle", "kp0", "J", "feasible", "ITAE"} <= set(run.history.columns)
+    assert set(run.traces) == {"pid", "fuzzy_pid", "pso_fuzzy_pid"}
+    assert len(run.traces["pid"]) == 10001
+
+
+def test_mcap_is_foxglove_ready(run_dir):
+    with open(run_dir / "traces.mcap", "rb") as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        topics = {channel.topic for channel in summary.channels.values()}
+        assert topics == {"/pid/state", "/fuzzy_pid/state", "/pso_fuzzy_pid/state"}
+        schema = next(iter(summary.schemas.values()))
+        assert schema.encoding == "jsonschema"
+        assert set(json.loads(schema.data)["properties"]) == {"t", "r", "z", "e", "ec", "u", "kp", "ki", "kd"}
+        count = 0
+        for _, channel, message in reader.iter_messages(topics=["/fuzzy_pid/state"]):
+            payload = json.loads(message.data, parse_constant=refuse_constant)
+            assert message.log_time == round(payload["t"] * 1e9)
+            count += 1
+        assert count == 10001
+
+
+def refuse_constant(name):
+    """json.loads hook: NaN and Infinity are not JSON."""
+    raise AssertionError(f"{name} in a JSON message")
+
+
+def test_same_seed_gives_equal_params_for_any_worker_count(run_dir, tmp_path):
+    other = tmp_path / "again"
+    run_app("+experiment=paper", *SMALL, "workers=1", f"hydra.run.dir={other}")
+    assert pd.read_parquet(other / "params.parquet").equals(pd.read_parquet(run_dir / "params.parquet"))

@@ -1,0 +1,119 @@
+"""PSO: pure update by hand, known functions, bounds, selection rules, pyswarms as a peer."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fpid.pso import Swarm, better, update
+
+
+def test_update_with_fixed_random_numbers_by_hand():
+    position = np.array([[1.0, 2.0]])
+    velocity = np.array([[0.5, -0.5]])
+    personal = np.array([[2.0, 2.0]])
+    best = np.array([0.0, 4.0])
+    r1 = np.array([[0.5, 0.25]])
+    r2 = np.array([[0.1, 1.0]])
+    new_position, new_velocity = update(position, velocity, personal, best, r1, r2, 0.7, 1.5, 2.0,
+                                        np.array([10.0, 10.0]), np.array([-10.0, -10.0]), np.array([10.0, 10.0]))
+    # v = 0.7 v + 1.5 r1 (p - x) + 2.0 r2 (g - x)
+    expected_velocity = [0.7 * 0.5 + 1.5 * 0.5 * 1.0 + 2.0 * 0.1 * -1.0, 0.7 * -0.5 + 0 + 2.0 * 1.0 * 2.0]
+    np.testing.assert_allclose(new_velocity[0], expected_velocity)
+    np.testing.assert_allclose(new_position[0], position[0] + expected_velocity)
+
+
+def test_velocity_clamp_and_clip_policy_zero_the_outward_velocity():
+    position, velocity = update(np.array([[0.9]]), np.array([[5.0]]), np.array([[0.9]]), np.array([0.9]),
+                                np.zeros((1, 1)), np.zeros((1, 1)), 1.0, 0, 0, np.array([0.5]),
+                                np.array([0.0]), np.array([1.0]), "clip")
+    assert position[0, 0] == 1.0 and velocity[0, 0] == 0.0
+
+
+def test_reflect_policy_mirrors_at_the_bound():
+    position, velocity = update(np.array([[0.9]]), np.array([[0.3]]), np.array([[0.9]]), np.array([0.9]),
+                                np.zeros((1, 1)), np.zeros((1, 1)), 1.0, 0, 0, np.array([1.0]),
+                                np.array([0.0]), np.array([1.0]), "reflect")
+    assert position[0, 0] == pytest.approx(0.8) and velocity[0, 0] == pytest.approx(-0.3)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), policy=st.sampled_from(["clip", "reflect"]))
+def test_positions_never_leave_the_bounds(seed, policy):
+    bounds = np.array([[-1.0, 2.0], [0.0, 0.0], [5.0, 50.0]])
+    swarm = Swarm(bounds, 8, 20, np.random.default_rng(seed), bounds_policy=policy, velocity_clamp=0.9)
+    for _ in range(20):
+        X = swarm.ask()
+        assert np.all(X >= bounds[:, 0]) and np.all(X <= bounds[:, 1])
+        swarm.tell(np.random.default_rng(seed).normal(size=8), np.zeros(8))
+
+
+def minimise(function, bounds, iterations=150, swarm_size=30, seed=0, **options):
+    """Run the ask/tell loop on a plain function of X (n, d)."""
+    swarm = Swarm(bounds, swarm_size, iterations, np.random.default_rng(seed), **options)
+    for _ in range(iterations + 1):
+        X = swarm.ask()
+        swarm.tell(function(X), np.zeros(len(X)))
+    return swarm
+
+
+def sphere(X):
+    return np.sum((X - 0.3) ** 2, axis=1)
+
+
+def rosenbrock(X):
+    return np.sum(100 * (X[:, 1:] - X[:, :-1] ** 2) ** 2 + (1 - X[:, :-1]) ** 2, axis=1)
+
+
+def test_sphere_reaches_its_optimum():
+    swarm = minimise(sphere, np.tile([-5.0, 5.0], (6, 1)))
+    np.testing.assert_allclose(swarm.best_position, 0.3, atol=1e-3)
+    assert swarm.best_fitness < 1e-6
+
+
+def test_rosenbrock_reaches_its_optimum():
+    swarm = minimise(rosenbrock, np.tile([-2.0, 2.0], (2, 1)), iterations=300, c1=1.5, c2=1.5)
+    np.testing.assert_allclose(swarm.best_position, [1.0, 1.0], atol=2e-2)
+
+
+def test_as_good_as_pyswarms_on_the_sphere():
+    pyswarms = pytest.importorskip("pyswarms")
+    bounds = np.tile([-5.0, 5.0], (6, 1))
+    optimizer = pyswarms.single.GlobalBestPSO(30, 6, {"c1": 1.5, "c2": 1.5, "w": 0.7},
+                                              bounds=(bounds[:, 0], bounds[:, 1]))
+    np.random.seed(0)  # pyswarms only draws from the global generator
+    peer, _ = optimizer.optimize(sphere, iters=150, verbose=False)
+    ours = minimise(sphere, bounds).best_fitness
+    assert ours <= max(peer, 1e-8) * 10
+
+
+def test_same_seed_same_swarm():
+    a = minimise(sphere, np.tile([-5.0, 5.0], (3, 1)), iterations=10, seed=4)
+    b = minimise(sphere, np.tile([-5.0, 5.0], (3, 1)), iterations=10, seed=4)
+    np.testing.assert_array_equal(a.best_position, b.best_position)
+
+
+def test_feasibility_first_prefers_feasible_then_smaller_violation():
+    fitness = np.array([5.0, 1.0, 1.0, 3.0])
+    violation = np.array([0.0, 0.5, 0.2, 0.0])
+    best_fitness = np.array([9.0, 0.1, 0.1, 2.0])
+    best_violation = np.array([0.3, 0.0, 0.4, 0.0])
+    assert better(fitness, violation, best_fitness, best_violation, "feasibility_first").tolist() == [
+        True, False, True, False]
+    assert better(fitness, violation, best_fitness, best_violation, "penalty").tolist() == [True, False, False, False]
+
+
+def test_state_restore_continues_identically():
+    bounds = np.tile([-5.0, 5.0], (4, 1))
+    straight = minimise(sphere, bounds, iterations=12, seed=9)
+    swarm = Swarm(bounds, 30, 12, np.random.default_rng(9))
+    for _ in range(5):
+        X = swarm.ask()
+        swarm.tell(sphere(X), np.zeros(30))
+    state = swarm.state()
+    resumed = Swarm(bounds, 30, 12, np.random.default_rng(12345))
+    resumed.restore(state)
+    for _ in range(8):
+        X = resumed.ask()
+        resumed.tell(sphere(X), np.zeros(30))
+    np.testing.assert_array_equal(resumed.best_position, straight.best_position)
