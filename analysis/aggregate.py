@@ -1,0 +1,134 @@
+"""python -m analysis.aggregate SWEEP_DIR: seeds and sweeps -> aggregate.parquet, figures, report.md."""
+
+import argparse
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from analysis.common import find_runs, markdown_table, parse_value, run_overrides, write_text  # noqa: E402
+from fpid import store  # noqa: E402
+from fpid.figures import save  # noqa: E402
+from fpid.report import METRIC_COLUMNS, PAPER  # noqa: E402
+
+IGNORED_KEYS = ("seed",)
+
+
+def collect(sweep_dir) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
+    """Long metrics (one row per run, controller, metric), best-J curves, and the swept keys."""
+    runs = find_runs(sweep_dir)
+    overrides = [run_overrides(run) for run in runs]
+    keys = sorted({key for pairs in overrides for key in pairs})
+    swept = [key for key in keys if not key.startswith("hydra") and key not in IGNORED_KEYS
+             and len({pairs.get(key) for pairs in overrides}) > 1]
+    long_rows, curves = [], []
+    for run, pairs in zip(runs, overrides):
+        labels = {key: parse_value(pairs.get(key, "")) for key in swept}
+        seed = parse_value(pairs.get("seed", "0"))
+        metrics = store.read_table(run / "metrics.parquet")
+        for row in metrics.itertuples(index=False):
+            for metric in METRIC_COLUMNS + ("J",):
+                long_rows.append({**labels, "run": run.name, "seed": seed, "controller": row.controller,
+                                  "metric": metric, "value": float(getattr(row, metric))})
+        history = store.read_table(run / "history.parquet")
+        best = history.groupby("iteration").J.min().cummin()
+        curves.append(pd.DataFrame({**labels, "run": run.name, "iteration": best.index, "best_J": best.to_numpy()}))
+    return pd.DataFrame(long_rows), pd.concat(curves, ignore_index=True), swept
+
+
+def summarise(long: pd.DataFrame, swept: list[str]) -> pd.DataFrame:
+    """mean, std (ddof = 1), min, max, n per swept values, controller and metric."""
+    grouped = long.groupby(swept + ["controller", "metric"], sort=False).value
+    table = grouped.agg(mean="mean", std=lambda v: v.std(ddof=1), min="min", max="max", n="count").reset_index()
+    return table[["controller", "metric", "mean", "std", "min", "max", "n"] + swept]
+
+
+def strip_figure(long: pd.DataFrame):
+    """Each metric per controller across runs (points) with the mean (bar)."""
+    metrics = list(METRIC_COLUMNS)
+    controllers = list(dict.fromkeys(long.controller))
+    figure, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.6))
+    rng = np.random.default_rng(0)
+    for axis, metric in zip(axes, metrics):
+        for index, controller in enumerate(controllers):
+            values = long[(long.metric == metric) & (long.controller == controller)].value.to_numpy()
+            axis.scatter(index + rng.uniform(-0.12, 0.12, values.size), values, s=14, alpha=0.7)
+            axis.hlines(values.mean(), index - 0.3, index + 0.3, color="k")
+        axis.set_xticks(range(len(controllers)), [c.replace("_", "\n") for c in controllers], fontsize=8)
+        axis.set_title(metric)
+        axis.grid(alpha=0.3)
+    figure.tight_layout()
+    return figure
+
+
+def convergence_band_figure(curves: pd.DataFrame):
+    """Best J per iteration: mean with a min-max band across runs."""
+    by_iteration = curves.groupby("iteration").best_J
+    mean, low, high = by_iteration.mean(), by_iteration.min(), by_iteration.max()
+    figure, axis = plt.subplots(figsize=(7, 4))
+    axis.fill_between(mean.index, low, high, alpha=0.3, label="min-max across runs")
+    axis.plot(mean.index, mean, label="mean")
+    axis.set(xlabel="iteration", ylabel="best J", title=f"PSO convergence ({curves.run.nunique()} runs)")
+    axis.grid(alpha=0.3)
+    axis.legend()
+    return figure
+
+
+def report(table: pd.DataFrame, swept: list[str], n_runs: int) -> str:
+    """report.md: mean ± std tables per swept setting, with the paper's values beside."""
+    lines = [f"# Sweep aggregate ({n_runs} runs)", "",
+             "Mean ± std (ddof = 1) over runs; the paper's single run beside.", ""]
+    groups = table.groupby(swept, sort=False) if swept else [((), table)]
+    for values, group in groups:
+        if swept:
+            values = values if isinstance(values, tuple) else (values,)
+            lines += [f"## {', '.join(f'{k} = {v}' for k, v in zip(swept, values))}", ""]
+        rows = []
+        for controller in dict.fromkeys(group.controller):
+            cells = {"controller": controller}
+            for metric in METRIC_COLUMNS:
+                hit = group[(group.controller == controller) & (group.metric == metric)].iloc[0]
+                std = 0.0 if np.isnan(hit["std"]) else hit["std"]
+                cells[metric] = f"{hit['mean']:.4g} ± {std:.2g}"
+            cells["n"] = str(int(hit["n"]))
+            rows.append(cells)
+        for controller, values_paper in PAPER.items():
+            rows.append({"controller": f"paper {controller}", **{m: f"{values_paper[m]:.4g}" for m in METRIC_COLUMNS},
+                         "n": "1"})
+        lines += [markdown_table(pd.DataFrame(rows)), ""]
+    lines += ["![metrics across runs](metrics_across_runs.png)", "", "![convergence](convergence_band.png)", ""]
+    return "\n".join(lines)
+
+
+def aggregate(sweep_dir) -> pd.DataFrame:
+    """Write aggregate.parquet, the figures and report.md into sweep_dir; the table back."""
+    sweep_dir = Path(sweep_dir)
+    long, curves, swept = collect(sweep_dir)
+    table = summarise(long, swept)
+    store.write_table(table, sweep_dir / "aggregate.parquet")
+    save(strip_figure(long), sweep_dir / "metrics_across_runs.png")
+    save(convergence_band_figure(curves), sweep_dir / "convergence_band.png")
+    write_text(report(table, swept, long.run.nunique()), sweep_dir / "report.md")
+    return table
+
+
+def main(argv=None) -> None:
+    """Command line entry point."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("sweep_dir", type=Path)
+    args = parser.parse_args(argv)
+    try:
+        table = aggregate(args.sweep_dir)
+    except (ValueError, store.RunFileError) as error:
+        print(f"analysis.aggregate: error: {error}", file=sys.stderr)
+        sys.exit(2)
+    print(f"{len(table)} rows -> {args.sweep_dir / 'aggregate.parquet'}, report.md")
+
+
+if __name__ == "__main__":
+    main()

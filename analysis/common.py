@@ -1,0 +1,63 @@
+"""Finding runs, reading their configs and overrides, writing reports atomically."""
+
+from pathlib import Path
+
+import yaml
+from omegaconf import DictConfig, OmegaConf
+
+from fpid.store import RunFileError, atomic_path
+
+
+def find_runs(sweep_dir) -> list[Path]:
+    """Run directories (holding metrics.parquet) below sweep_dir, in path order."""
+    sweep_dir = Path(sweep_dir)
+    if not sweep_dir.is_dir():
+        raise RunFileError(f"{sweep_dir}: not a directory")
+    runs = sorted({path.parent for path in sweep_dir.rglob("metrics.parquet")})
+    if not runs:
+        raise RunFileError(f"{sweep_dir}: no run directories (no metrics.parquet below it)")
+    return runs
+
+
+def run_overrides(run_dir: Path) -> dict[str, str]:
+    """The command-line overrides of a run, key -> value text (from .hydra/overrides.yaml)."""
+    path = Path(run_dir) / ".hydra" / "overrides.yaml"
+    if not path.is_file():
+        raise RunFileError(f"{path}: missing")
+    pairs = {}
+    for item in yaml.safe_load(path.read_text()) or []:
+        key, _, value = item.partition("=")
+        pairs[key.lstrip("+~")] = value
+    return pairs
+
+
+def run_config(run_dir: Path) -> DictConfig:
+    """The composed config a run used (from .hydra/config.yaml)."""
+    path = Path(run_dir) / ".hydra" / "config.yaml"
+    if not path.is_file():
+        raise RunFileError(f"{path}: missing")
+    return OmegaConf.load(path)
+
+
+def parse_value(text: str):
+    """A swept value as a number where it is one, else the text."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def write_text(text: str, path: Path) -> None:
+    """Write a text file atomically."""
+    with atomic_path(path) as temporary:
+        Path(temporary).write_text(text)
+
+
+def markdown_table(frame) -> str:
+    """A DataFrame as a GitHub markdown table."""
+    columns = [str(column) for column in frame.columns]
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    for row in frame.itertuples(index=False):
+        cells = [f"{value:.4g}" if isinstance(value, float) else str(value) for value in row]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
