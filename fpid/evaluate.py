@@ -1,6 +1,7 @@
 """Process pool that evaluates a swarm in chunks, one chunk per worker, workers started once."""
 
 import multiprocessing
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
@@ -36,7 +37,11 @@ class Evaluator:
         self._pool = None
         available = multiprocessing.get_all_start_methods()
         self.start_method = start_method or ("fork" if "fork" in available else "spawn")
-        if workers > 1:
+        if workers > 1 and multiprocessing.current_process().daemon:
+            warnings.warn(f"workers={workers}: this process is daemonic (a multiprocessing-backed launcher) and "
+                          "cannot start a pool; evaluating in-process", RuntimeWarning, stacklevel=2)
+            self.workers = 1
+        if self.workers > 1:
             self._pool = self._start()
 
     def _start(self) -> ProcessPoolExecutor:

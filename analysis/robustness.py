@@ -1,0 +1,200 @@
+"""python -m analysis.robustness RUN_DIR: the run's controllers, not re-tuned, over steps and model error."""
+
+import argparse
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from omegaconf import OmegaConf  # noqa: E402
+
+from analysis.common import markdown_table, run_config, write_text  # noqa: E402
+from analysis.fuzzy_layer import effort_split, tuned_plain_pid  # noqa: E402
+from fpid import store  # noqa: E402
+from fpid.figures import LABELS, save  # noqa: E402
+from fpid.problem import Problem  # noqa: E402
+from fpid.report import METRIC_COLUMNS  # noqa: E402
+
+COLUMNS = ["scenario", "controller", "step", "parameter", "deviation", *METRIC_COLUMNS, "J", "feasible"]
+
+
+def variant(cfg, changes: dict):
+    """A copy of cfg with dotted keys set."""
+    copy = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    for key, value in changes.items():
+        OmegaConf.update(copy, key, value, force_add=True)
+    return copy
+
+
+def evaluate_condition(cfg, params: pd.DataFrame, labels: dict) -> list[dict]:
+    """Rows for each controller of params under one condition (constraints against that condition's baseline)."""
+    X = params[["kp0", "ki0", "kd0", "ke", "kec", "ku"]].to_numpy(dtype=float)
+    try:
+        scored = Problem(cfg).evaluate(X)
+    except ValueError as error:
+        print(f"analysis.robustness: {labels}: {error}", file=sys.stderr)
+        scored = pd.DataFrame({name: np.nan for name in (*METRIC_COLUMNS, "J")}, index=range(len(X)))
+        scored["feasible"] = False
+    rows = []
+    for controller, (_, row) in zip(params.controller, scored.iterrows()):
+        rows.append({**labels, "controller": controller, **{m: float(row[m]) for m in (*METRIC_COLUMNS, "J")},
+                     "feasible": bool(row["feasible"])})
+    return rows
+
+
+def robustness_table(cfg, params: pd.DataFrame, steps, parameters, deviations, disturbance: dict,
+                     staircase: list) -> pd.DataFrame:
+    """Every controller over step x parameter x deviation, plus disturbance and staircase scenarios."""
+    rows = []
+    for step in steps:
+        for parameter in parameters:
+            for deviation in deviations:
+                condition = variant(cfg, {"sim.step": float(step), f"plant.deviation.{parameter}": float(deviation)})
+                rows += evaluate_condition(condition, params, {"scenario": "grid", "step": float(step),
+                                                               "parameter": parameter, "deviation": float(deviation)})
+    nominal = {"step": 1.0, "parameter": "none", "deviation": 0.0}
+    disturbed = variant(cfg, {f"sim.disturbance.{key}": value for key, value in disturbance.items()})
+    rows += evaluate_condition(disturbed, params, {"scenario": "disturbance", **nominal})
+    stairs = variant(cfg, {"sim.staircase": staircase, "sim.duration": max(float(cfg.sim.duration),
+                                                                          staircase[-1][0] + 5.0)})
+    rows += evaluate_condition(stairs, params, {"scenario": "staircase", **nominal, "step": float(staircase[-1][1])})
+    return pd.DataFrame(rows)[COLUMNS]
+
+
+def deviation_figure(table: pd.DataFrame, parameters):
+    """Metrics against deviation at step 1 m, one row per parameter, one line per controller."""
+    grid = table[(table.scenario == "grid") & (table.step == 1.0)]
+    metrics = ["ITAE", "Ts", "OS", "Eu"]
+    figure, axes = plt.subplots(len(parameters), len(metrics), figsize=(13, 2.8 * len(parameters)), squeeze=False)
+    for r, parameter in enumerate(parameters):
+        for c, metric in enumerate(metrics):
+            axis = axes[r, c]
+            for controller, group in grid[grid.parameter == parameter].groupby("controller", sort=False):
+                axis.plot(group.deviation * 100, group[metric], marker="o", label=LABELS.get(controller, controller))
+            axis.set(xlabel=f"{parameter} deviation (%)", ylabel=metric)
+            axis.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    figure.tight_layout()
+    return figure
+
+
+def step_figure(table: pd.DataFrame):
+    """Metrics against step size at zero deviation."""
+    grid = table[(table.scenario == "grid") & (table.deviation == 0.0)]
+    grid = grid[grid.parameter == grid.parameter.iloc[0]]
+    metrics = ["ITAE", "Ts", "OS", "Sr"]
+    figure, axes = plt.subplots(1, len(metrics), figsize=(13, 3))
+    for axis, metric in zip(axes, metrics):
+        for controller, group in grid.groupby("controller", sort=False):
+            axis.plot(group.step, group[metric], marker="o", label=LABELS.get(controller, controller))
+        axis.set(xlabel="step (m)", ylabel=metric, xscale="log")
+        axis.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    figure.tight_layout()
+    return figure
+
+
+def fuzzy_section(cfg, params: pd.DataFrame) -> str:
+    """Markdown: effort split of the tuned controller and the tuned fuzzy PID against a tuned plain PID."""
+    problem = Problem(cfg)
+    rows = params.set_index("controller")
+    tuned = rows.loc["pso_fuzzy_pid"].to_numpy(dtype=float)
+    base = rows.loc["fuzzy_pid"].to_numpy(dtype=float)
+    lines = ["## Does the fuzzy layer earn its place?", ""]
+    ku_max = problem.bounds[5, 1]
+    if tuned[5] <= 1e-3 * max(ku_max, 1e-12):
+        lines += [f"**The tuned Ku is {tuned[5]:.3g}: the swarm switched the fuzzy layer off. The tuned "
+                  "controller is a plain PID with retuned gains.**", ""]
+    else:
+        lines += [f"The tuned Ku is {tuned[5]:.3g} (bounds 0..{ku_max:g}).", ""]
+    split = effort_split(problem, tuned).rename(columns={"effort": "tuned effort", "share": "tuned share"})
+    base_split = effort_split(problem, base)
+    split["baseline effort"] = base_split.effort
+    split["baseline share"] = base_split.share
+    lines += ["Integral of |term| dt of each control term over the nominal run (base = K0 · signal, "
+              "fuzzy = δK · Ku · s · signal):", "", markdown_table(split), ""]
+    plain_theta, plain = tuned_plain_pid(cfg)
+    fuzzy = problem.evaluate(tuned).iloc[0]
+    compare = pd.DataFrame([
+        {"controller": "PSO fuzzy PID (6 parameters)", **{m: float(fuzzy[m]) for m in (*METRIC_COLUMNS, "J")},
+         "feasible": bool(fuzzy.feasible)},
+        {"controller": "PSO plain PID (Kp0, Ki0, Kd0; Ku = 0)", **{m: float(plain[m]) for m in (*METRIC_COLUMNS, "J")},
+         "feasible": bool(plain.feasible)},
+    ])
+    gain = (plain.J - fuzzy.J) / plain.J
+    lines += ["Same swarm size, iterations, seed and constraints:", "", markdown_table(compare), "",
+              f"Tuned plain PID: Kp0 = {plain_theta[0]:.4g}, Ki0 = {plain_theta[1]:.4g}, Kd0 = {plain_theta[2]:.4g}. "
+              f"The fuzzy PID's J is {abs(gain) * 100:.1f} % {'below' if gain > 0 else 'above'} the plain PID's.", ""]
+    return "\n".join(lines)
+
+
+def report(table: pd.DataFrame, run_metrics: pd.DataFrame, fuzzy: str) -> str:
+    """report.md for one run's robustness."""
+    nominal = table[(table.scenario == "grid") & (table.step == 1.0) & (table.deviation == 0.0)]
+    nominal = nominal.drop_duplicates("controller")
+    lines = ["# Robustness of one run's controllers (not re-tuned)", "",
+             "Feasible = within the energy and saturation constraints relative to the baseline fuzzy PID "
+             "under the same condition.", "", "## Nominal point (step 1 m, no deviation)", "",
+             markdown_table(nominal[["controller", *METRIC_COLUMNS, "feasible"]]), "",
+             "The run's own metrics:", "", markdown_table(run_metrics[["controller", *METRIC_COLUMNS]]), ""]
+    grid = table[(table.scenario == "grid") & (table.step == 1.0)]
+    for parameter, group in grid.groupby("parameter", sort=False):
+        wide = group.pivot_table(index="deviation", columns="controller", values=["ITAE", "OS"], sort=False)
+        wide.columns = [f"{metric} {controller}" for metric, controller in wide.columns]
+        lines += [f"## Plant {parameter} deviation (step 1 m)", "", markdown_table(wide.reset_index()), ""]
+    steps = table[(table.scenario == "grid") & (table.deviation == 0.0)].drop_duplicates(["controller", "step"])
+    wide = steps.pivot_table(index="step", columns="controller", values=["ITAE", "OS", "Sr"], sort=False)
+    wide.columns = [f"{metric} {controller}" for metric, controller in wide.columns]
+    lines += ["## Step size (no deviation)", "", markdown_table(wide.reset_index()), ""]
+    for scenario in ("disturbance", "staircase"):
+        rows = table[table.scenario == scenario]
+        lines += [f"## {scenario.capitalize()}", "", markdown_table(rows[["controller", *METRIC_COLUMNS, "feasible"]]), ""]
+    lines += [fuzzy, "![deviation](deviation.png)", "", "![step](step.png)", ""]
+    return "\n".join(lines)
+
+
+def robustness(run_dir, steps=(0.5, 1.0, 2.0, 5.0), parameters=("gain", "den_s3", "den_s2"),
+               deviations=(-0.3, -0.15, 0.0, 0.15, 0.3), disturbance=None, staircase=None) -> pd.DataFrame:
+    """Write RUN_DIR/robustness/{robustness.parquet, deviation.png, step.png, report.md}; the table back."""
+    run_dir = Path(run_dir)
+    cfg = run_config(run_dir)
+    params = store.read_table(run_dir / "params.parquet")
+    run_metrics = store.read_table(run_dir / "metrics.parquet")
+    disturbance = disturbance or {"amplitude": 20.0, "frequency": 0.5, "noise_std": 0.002}
+    staircase = staircase or [[0.0, 1.0], [5.0, 2.0], [10.0, 3.0]]
+    table = robustness_table(cfg, params, steps, parameters, deviations, disturbance, staircase)
+    out = run_dir / "robustness"
+    store.write_table(table, out / "robustness.parquet")
+    save(deviation_figure(table, parameters), out / "deviation.png")
+    save(step_figure(table), out / "step.png")
+    write_text(report(table, run_metrics, fuzzy_section(cfg, params)), out / "report.md")
+    return table
+
+
+def main(argv=None) -> None:
+    """Command line entry point."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("--steps", type=float, nargs="+", default=[0.5, 1.0, 2.0, 5.0], help="depth steps (m)")
+    parser.add_argument("--parameters", nargs="+", default=["gain", "den_s3", "den_s2"])
+    parser.add_argument("--deviations", type=float, nargs="+", default=[-0.3, -0.15, 0.0, 0.15, 0.3],
+                        help="fractions")
+    parser.add_argument("--wave-amplitude", type=float, default=20.0, help="rudder-equivalent units")
+    parser.add_argument("--wave-frequency", type=float, default=0.5, help="Hz")
+    parser.add_argument("--noise-std", type=float, default=0.002, help="m")
+    args = parser.parse_args(argv)
+    disturbance = {"amplitude": args.wave_amplitude, "frequency": args.wave_frequency, "noise_std": args.noise_std}
+    try:
+        table = robustness(args.run_dir, args.steps, args.parameters, args.deviations, disturbance)
+    except (ValueError, store.RunFileError) as error:
+        print(f"analysis.robustness: error: {error}", file=sys.stderr)
+        sys.exit(2)
+    print(f"{len(table)} rows -> {args.run_dir / 'robustness' / 'robustness.parquet'}, report.md")
+
+
+if __name__ == "__main__":
+    main()

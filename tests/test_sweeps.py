@@ -1,0 +1,111 @@
+"""Multirun sweeps through the joblib and submitit_local launchers, and the analysis commands."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from analysis.aggregate import aggregate
+from analysis.robustness import robustness
+from fpid import store
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = ["pso.iterations=2", "pso.swarm_size=4", "progress=false"]
+
+
+def sweep(launcher: str, directory: Path, *overrides):
+    """A two-seed multirun through a launcher; its sweep directory."""
+    command = [sys.executable, "-m", "fpid.run", "-m", "+experiment=paper", "seed=0,1", *SMALL, *overrides,
+               f"hydra/launcher={launcher}", f"hydra.sweep.dir={directory}"]
+    result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return directory
+
+
+@pytest.mark.parametrize("launcher", ["joblib", "submitit_local"])
+def test_two_job_sweep_through_a_launcher(tmp_path, launcher):
+    directory = sweep(launcher, tmp_path / launcher)
+    runs = sorted(path.parent for path in directory.rglob("metrics.parquet"))
+    assert len(runs) == 2
+    params = [pd.read_parquet(run / "params.parquet") for run in runs]
+    assert not params[0].equals(params[1])  # two seeds, two tunings
+    table = aggregate(directory)
+    assert set(table.controller) == {"pid", "fuzzy_pid", "pso_fuzzy_pid"}
+    assert (table.n == 2).all()
+    assert (directory / "report.md").is_file() and (directory / "convergence_band.png").is_file()
+
+
+def fake_run(directory: Path, overrides: list[str], itae: float, ts: float):
+    """A run directory with hand-made metrics and history."""
+    (directory / ".hydra").mkdir(parents=True)
+    (directory / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(overrides))
+    metrics = pd.DataFrame({"controller": ["fuzzy_pid", "pso_fuzzy_pid"], "ITAE": [1.0, itae], "Ts": [2.0, ts],
+                            "OS": [0.1, 0.01], "Eu": [100.0, 99.0], "Sr": [0.0, 0.0], "J": [2.0, 1.0],
+                            "feasible": [True, True]})
+    store.write_table(metrics, directory / "metrics.parquet")
+    history = pd.DataFrame({"iteration": [0, 0, 1, 1], "particle": [0, 1, 0, 1], "J": [3.0, 2.0, 1.5, 2.5]})
+    store.write_table(history, directory / "history.parquet")
+
+
+def test_aggregate_on_synthetic_runs_with_known_means(tmp_path):
+    values = {0.5: [0.2, 0.4, 0.9], 2.0: [1.0, 2.0, 6.0]}
+    job = 0
+    for step, itaes in values.items():
+        for seed, itae in enumerate(itaes):
+            fake_run(tmp_path / str(job), [f"seed={seed}", f"sim.step={step}"], itae, ts=step * 10 + seed)
+            job += 1
+    table = aggregate(tmp_path)
+    assert "sim.step" in table.columns and "seed" not in table.columns
+    for step, itaes in values.items():
+        row = table[(table["sim.step"] == step) & (table.controller == "pso_fuzzy_pid") & (table.metric == "ITAE")]
+        assert len(row) == 1
+        row = row.iloc[0]
+        assert row["mean"] == pytest.approx(np.mean(itaes))
+        assert row["std"] == pytest.approx(np.std(itaes, ddof=1))
+        assert (row["min"], row["max"], row["n"]) == (min(itaes), max(itaes), 3)
+    ts = table[(table["sim.step"] == 2.0) & (table.controller == "pso_fuzzy_pid") & (table.metric == "Ts")].iloc[0]
+    assert ts["mean"] == pytest.approx(21.0)
+
+
+def test_aggregate_names_a_missing_file(tmp_path):
+    fake_run(tmp_path / "0", ["seed=0"], 0.5, 1.0)
+    (tmp_path / "0" / "history.parquet").unlink()
+    with pytest.raises(store.RunFileError, match="history.parquet"):
+        aggregate(tmp_path)
+
+
+@pytest.fixture(scope="module")
+def one_run(tmp_path_factory):
+    directory = tmp_path_factory.mktemp("robust") / "run"
+    command = [sys.executable, "-m", "fpid.run", "+experiment=paper", *SMALL, f"hydra.run.dir={directory}"]
+    result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return directory
+
+
+def test_robustness_at_the_nominal_point_equals_the_run(one_run):
+    table = robustness(one_run, steps=(0.5, 1.0), parameters=("gain", "den_s3"), deviations=(-0.3, 0.0, 0.3))
+    run = store.read_table(one_run / "metrics.parquet").set_index("controller")
+    nominal = table[(table.scenario == "grid") & (table.step == 1.0) & (table.deviation == 0.0)]
+    for _, row in nominal.iterrows():
+        for metric in ("ITAE", "Ts", "OS", "Eu", "Sr"):
+            assert row[metric] == run.loc[row.controller, metric]
+    assert {"disturbance", "staircase"} <= set(table.scenario)
+    assert list(table.columns[:5]) == ["scenario", "controller", "step", "parameter", "deviation"]
+    report = (one_run / "robustness" / "report.md").read_text()
+    assert "Does the fuzzy layer earn its place?" in report and "PSO plain PID" in report
+    assert (one_run / "robustness" / "deviation.png").is_file()
+
+
+def test_robustness_command_line(one_run):
+    command = [sys.executable, "-m", "analysis.robustness", str(one_run), "--steps", "1", "2",
+               "--deviations", "-0.1", "0", "0.1", "--parameters", "gain"]
+    result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    table = pd.read_parquet(one_run / "robustness" / "robustness.parquet")
+    assert sorted(table[table.scenario == "grid"].step.unique()) == [1.0, 2.0]
+    assert sorted(table.deviation.unique()) == [-0.1, 0.0, 0.1]
