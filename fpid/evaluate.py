@@ -1,6 +1,7 @@
 """Process pool that evaluates a swarm in chunks, one chunk per worker, workers started once."""
 
 import multiprocessing
+import signal
 import warnings
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -11,8 +12,10 @@ _problem = None
 
 
 def _start_worker(problem) -> None:
-    """Keep the problem in the worker and load the compiled kernel once."""
+    """Keep the problem in the worker and load the compiled kernel once; Ctrl-C is the parent's job."""
     global _problem
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _problem = problem
     _problem.raw_metrics(problem.baseline)
 
@@ -58,31 +61,32 @@ class Evaluator:
             return self.problem.raw_metrics(X)
         order = np.concatenate([np.arange(start, X.shape[0], self.workers) for start in range(self.workers)])
         chunks = [chunk for chunk in np.array_split(X[order], self.workers) if chunk.shape[0]]
-        futures = [self._pool.submit(_evaluate_chunk, chunk) for chunk in chunks]
-        results = []
-        for index, future in enumerate(futures):
-            try:
-                results.append(future.result())
-            except BrokenProcessPool:
-                results = self._retry(chunks, index, results)
-                break
+        results, failed = self._attempt(chunks)
+        if failed is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = self._start()
+            results, failed = self._attempt(chunks)
+        if failed is not None:
+            self.close()
+            raise WorkerError(f"a worker died twice while evaluating chunk {failed} of {len(chunks)} "
+                              f"({chunks[failed].shape[0]} particles); out of memory or killed?")
         metrics = np.empty((X.shape[0], results[0].shape[1]))
         metrics[order] = np.concatenate(results)
         return metrics
 
-    def _retry(self, chunks, failed: int, done: list) -> list:
-        """Restart the pool once after a worker died and redo the chunks from `failed` on."""
-        self._pool.shutdown(wait=False, cancel_futures=True)
-        self._pool = self._start()
+    def _attempt(self, chunks) -> tuple[list | None, int | None]:
+        """Results of every chunk, or the index of the first chunk lost to a broken pool."""
+        index = 0
         try:
-            rest = [self._pool.submit(_evaluate_chunk, chunk).result() for chunk in chunks[failed:]]
+            futures = []
+            for index, chunk in enumerate(chunks):
+                futures.append(self._pool.submit(_evaluate_chunk, chunk))
+            results = []
+            for index, future in enumerate(futures):
+                results.append(future.result())
         except BrokenProcessPool:
-            self.close()
-            raise WorkerError(
-                f"a worker died twice while evaluating chunk {failed} of {len(chunks)} "
-                f"({chunks[failed].shape[0]} particles); out of memory or killed?"
-            ) from None
-        return done + rest
+            return None, index
+        return results, None
 
     def close(self) -> None:
         """Shut the pool down and forget it."""

@@ -8,6 +8,7 @@ from fpid.fuzzy import infer_scalar
 METRICS = ("ITAE", "Ts", "OS", "Eu", "Sr", "diverged")
 TRACE_FIELDS = ("t", "r", "z", "e", "ec", "u", "kp", "ki", "kd")
 DIVERGENCE_BOUND = 1e6
+COMMAND_BOUND = 1e300  # an unsaturated command beyond this (or NaN) counts as divergence
 LANES = 8  # particles stepped together, so their independent dependency chains overlap in the CPU
 
 
@@ -86,6 +87,10 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
                 ki = theta[p, 1] + out[1] * ku * scales[1]
                 kd = theta[p, 2] + out[2] * ku * scales[2]
                 raw = kp * error + ki * integral[lane] + kd * derivative
+                if not (abs(raw) <= COMMAND_BOUND):
+                    diverged[lane] = True
+                    stopped[lane] = True
+                    continue
                 u = min(max(raw, -u_max), u_max)
                 if not (abs(raw) >= u_max and error * raw > 0.0):
                     integral[lane] += error * dt

@@ -3,7 +3,6 @@
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 
 @dataclass(frozen=True)
@@ -60,6 +59,8 @@ def deviate(num, den, deviation: dict | None = None) -> tuple[np.ndarray, np.nda
 
 def discretise(num, den, dt: float) -> DiscretePlant:
     """Exact zero-order-hold discretisation of num/den at step dt (s)."""
+    from scipy import signal  # 0.9 s to import: only when a plant is built, not to validate a config
+
     num, den = check_transfer_function(num, den)
     A, B, C, D = signal.tf2ss(num, den)
     Ad, Bd, Cd, _, _ = signal.cont2discrete((A, B, C, D), dt, method="zoh")

@@ -12,9 +12,9 @@ import pandas as pd
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from fpid import figures, store
+from fpid import store
 from fpid.config import Settings
-from fpid.evaluate import Evaluator
+from fpid.evaluate import Evaluator, WorkerError
 from fpid.problem import Problem
 from fpid.report import comparison_table
 from fpid.tuning import tune
@@ -42,6 +42,8 @@ def progress_bar(total: int, enabled: bool):
 
 def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     """Tune and compare the three controllers, write every run file into directory; metrics back."""
+    from fpid import figures  # matplotlib: only once a run gets this far
+
     directory = Path(directory)
     problem = Problem(cfg)
     resume = bool(cfg.get("resume", False))
@@ -108,6 +110,9 @@ def main(cfg: DictConfig) -> None:
         print(f"fpid: error: {error}", file=sys.stderr)
         _discard_if_fresh(directory, resume)
         sys.exit(2)
+    except WorkerError as error:
+        print(f"fpid: error: {error}; resume with hydra.run.dir={directory} resume=true", file=sys.stderr)
+        sys.exit(1)
     except (Interrupted, KeyboardInterrupt) as error:
         print(f"\nfpid: interrupted ({error or 'SIGINT'}); the last completed iteration is in "
               f"{directory / store.CHECKPOINT}.\nfpid: continue with the same overrides plus "

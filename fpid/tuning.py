@@ -1,8 +1,11 @@
 """tune(cfg): constrained PSO over the six parameters with checkpoints after every iteration."""
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
+
+import hashlib
+import json
 
 import numpy as np
 import pandas as pd
@@ -34,6 +37,14 @@ def history_rows(problem: Problem, iteration: int, X: np.ndarray, scored: pd.Dat
     return pd.concat([frame, scored.reset_index(drop=True)], axis=1)
 
 
+def settings_digest(problem: Problem) -> str:
+    """Hash of everything that shapes the tuning result (not workers): resume refuses a mismatch."""
+    parts = asdict(problem.settings)
+    parts.pop("workers")
+    text = json.dumps(parts, sort_keys=True, default=lambda value: np.asarray(value).tolist())
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def make_swarm(problem: Problem) -> Swarm:
     """A swarm from the problem's PSO settings, seeded from its seed."""
     p = problem.settings.pso
@@ -50,8 +61,12 @@ def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = N
     problem = problem or Problem(cfg)
     swarm = make_swarm(problem)
     frames: list[pd.DataFrame] = []
+    digest = settings_digest(problem)
     if resume:
         saved = store.read_checkpoint(checkpoint)
+        if saved.get("digest") != digest:
+            raise ValueError(f"resume: {checkpoint} was written with other settings; "
+                             "repeat the interrupted run's overrides exactly")
         swarm.restore(saved["swarm"])
         frames = [saved["history"]]
     own_evaluator = evaluator is None
@@ -63,8 +78,8 @@ def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = N
             frames.append(history_rows(problem, swarm.iteration, X, scored))
             swarm.tell(scored["J"].to_numpy(), scored["violation"].to_numpy())
             if checkpoint is not None:
-                store.write_checkpoint({"swarm": swarm.state(), "history": pd.concat(frames, ignore_index=True)},
-                                       checkpoint)
+                store.write_checkpoint({"swarm": swarm.state(), "history": pd.concat(frames, ignore_index=True),
+                                        "digest": digest}, checkpoint)
             if on_iteration is not None:
                 on_iteration(swarm.iteration - 1, swarm)
     finally:

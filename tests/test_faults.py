@@ -1,0 +1,197 @@
+"""Bad input, interrupts and resume, dying workers, damaged run files, no NaN ever."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+import fpid
+from fpid import store
+from fpid.evaluate import Evaluator, WorkerError
+from fpid.problem import Problem
+
+ROOT = Path(__file__).resolve().parents[1]
+BAD = [
+    ("sim.dt=-1", "sim.dt"), ("sim.dt=nan", "sim.dt"), ("sim.dt=abc", "sim.dt"),
+    ("sim.duration=0", "sim.duration"), ("sim.duration=0.0001", "sim.duration"),
+    ("sim.step=0", "sim.step"), ("sim.step=inf", "sim.step"),
+    ("pso.swarm_size=0", "pso.swarm_size"), ("pso.iterations=-1", "pso.iterations"), ("workers=0", "workers"),
+    ("controller.u_max=0", "controller.u_max"), ("controller.u_max=-5", "controller.u_max"),
+    ("pso.bounds.kp0=[600,50]", "pso.bounds.kp0"), ("pso.bounds.ke=[0,inf]", "pso.bounds.ke"),
+    ("pso.bounds.ku=[nan,1]", "pso.bounds.ku"),
+    ("plant.den=[0,0]", "plant.den"), ("plant.den=[]", "plant.den"), ("plant.num=[1,2,3,4,5]", "plant.num"),
+    ("fitness.weights.itae=-1", "fitness.weights.itae"), ("fitness.weights.saturation=-0.1",
+                                                          "fitness.weights.saturation"),
+]
+
+
+def app(*overrides, **options):
+    """Start python -m fpid.run with overrides."""
+    return subprocess.Popen([sys.executable, "-m", "fpid.run", *overrides], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **options)
+
+
+@pytest.mark.parametrize("override, key", BAD)
+def test_bad_value_through_the_cli(tmp_path, override, key):
+    directory = tmp_path / "run"
+    process = app("+experiment=paper", override, f"hydra.run.dir={directory}")
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 2
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"fpid: error: {key}"), stderr
+    assert "Traceback" not in stderr
+    assert not directory.exists()
+
+
+@pytest.mark.parametrize("override, key", BAD)
+def test_bad_value_through_the_api(override, key):
+    with pytest.raises(ValueError, match=f"^{key.replace('.', '[.]')}"):
+        Problem(fpid.compose("paper", [override]))
+
+
+def test_debug_flag_shows_the_traceback(tmp_path):
+    process = app("+experiment=paper", "sim.dt=-1", "debug=true", f"hydra.run.dir={tmp_path / 'run'}")
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 2 and "Traceback" in stderr and "fpid: error: sim.dt" in stderr
+
+
+def test_resume_without_a_checkpoint_is_a_clear_error_and_keeps_the_dir(tmp_path):
+    directory = tmp_path / "run"
+    directory.mkdir()
+    (directory / "notes.txt").write_text("mine")
+    process = app("+experiment=paper", "resume=true", "progress=false", f"hydra.run.dir={directory}")
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 2 and "checkpoint.pkl: missing" in stderr
+    assert (directory / "notes.txt").read_text() == "mine"
+
+
+LONG = ["+experiment=paper", "pso.iterations=200", "pso.swarm_size=30", "progress=false", "seed=5"]
+
+
+def wait_for(path: Path, timeout: float = 60.0) -> None:
+    """Block until path exists."""
+    start = time.monotonic()
+    while not path.exists():
+        assert time.monotonic() - start < timeout, f"{path} never appeared"
+        time.sleep(0.02)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_interrupt_then_resume_equals_an_uninterrupted_run(tmp_path, signum):
+    directory = tmp_path / "interrupted"
+    process = app(*LONG, f"hydra.run.dir={directory}")
+    wait_for(directory / store.CHECKPOINT)
+    process.send_signal(signum)
+    start = time.monotonic()
+    _, stderr = process.communicate(timeout=30)
+    assert time.monotonic() - start < 10
+    assert process.returncode == 130, stderr
+    assert "resume=true" in stderr
+    assert not (directory / "params.parquet").exists()
+    assert not list(directory.rglob("*.tmp"))
+    saved = store.read_checkpoint(directory / store.CHECKPOINT)
+    assert 0 < saved["swarm"].iteration <= 200
+    if signum != signal.SIGINT:
+        return
+    resumed = app(*LONG, f"hydra.run.dir={directory}", "resume=true")
+    _, stderr = resumed.communicate(timeout=300)
+    assert resumed.returncode == 0, stderr[-2000:]
+    straight = tmp_path / "straight"
+    uninterrupted = app(*LONG, f"hydra.run.dir={straight}", "workers=1")
+    _, stderr = uninterrupted.communicate(timeout=300)
+    assert uninterrupted.returncode == 0, stderr[-2000:]
+    assert pd.read_parquet(directory / "params.parquet").equals(pd.read_parquet(straight / "params.parquet"))
+    assert pd.read_parquet(directory / "history.parquet").equals(pd.read_parquet(straight / "history.parquet"))
+
+
+def test_resume_refuses_other_settings(tmp_path):
+    directory = tmp_path / "run"
+    process = app("+experiment=paper", "pso.iterations=2", "pso.swarm_size=4", "progress=false",
+                  f"hydra.run.dir={directory}")
+    assert process.wait(timeout=120) == 0
+    process = app("+experiment=paper", "pso.iterations=2", "pso.swarm_size=4", "progress=false", "seed=9",
+                  "resume=true", f"hydra.run.dir={directory}")
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 2 and "other settings" in stderr
+
+
+def test_a_killed_worker_is_replaced_and_results_are_unchanged(problem):
+    X = np.random.default_rng(2).uniform(*problem.bounds.T, (16, 6))
+    with Evaluator(problem, 2) as evaluator:
+        victim = next(iter(evaluator._pool._processes.values()))
+        os.kill(victim.pid, signal.SIGKILL)
+        victim.join(timeout=10)
+        np.testing.assert_array_equal(evaluator(X), problem.raw_metrics(X))
+
+
+class Fragile(Problem):
+    """A problem whose workers die on a marked particle (kp0 = -777)."""
+
+    def raw_metrics(self, X):
+        X = np.asarray(X, dtype=float).reshape(-1, 6)
+        if np.any(X[:, 0] == -777.0) and os.getpid() != self.parent:
+            os._exit(1)
+        return super().raw_metrics(X)
+
+
+def test_a_worker_dying_twice_is_a_clear_error_not_a_hang(paper_cfg):
+    fragile = Fragile.__new__(Fragile)
+    fragile.parent = os.getpid()
+    Problem.__init__(fragile, paper_cfg)
+    X = np.tile(fragile.baseline, (6, 1))
+    X[3, 0] = -777.0
+    evaluator = Evaluator(fragile, 2)
+    with pytest.raises(WorkerError, match=r"chunk \d of 2"):
+        evaluator(X)
+    evaluator.close()
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory):
+    directory = tmp_path_factory.mktemp("damage") / "run"
+    process = app("+experiment=paper", "pso.iterations=2", "pso.swarm_size=4", "progress=false",
+                  f"hydra.run.dir={directory}")
+    assert process.wait(timeout=120) == 0
+    return directory
+
+
+@pytest.mark.parametrize("name", ["traces.mcap", "metrics.parquet", "params.parquet", "history.parquet"])
+@pytest.mark.parametrize("damage", ["truncate", "remove"])
+def test_damaged_run_file_is_named(finished_run, tmp_path, name, damage):
+    copy = tmp_path / "copy"
+    shutil.copytree(finished_run, copy)
+    path = copy / name
+    if damage == "remove":
+        path.unlink()
+    else:
+        path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    with pytest.raises(store.RunFileError, match=name.replace(".", "[.]")):
+        store.read_run(copy)
+
+
+@pytest.fixture(scope="module")
+def quick_problem():
+    return Problem(fpid.compose("paper", ["sim.duration=0.3"]))
+
+
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+wide = st.one_of(finite, st.floats(-1e4, 1e4))
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(X=arrays(np.float64, st.tuples(st.integers(1, 9), st.just(6)), elements=wide))
+def test_evaluate_never_returns_nan(quick_problem, X):
+    frame = quick_problem.evaluate(X)
+    values = frame.drop(columns="feasible").to_numpy(dtype=float)
+    assert np.all(np.isfinite(values))
+    assert frame.feasible.dtype == bool
