@@ -109,3 +109,14 @@ def test_robustness_command_line(one_run):
     table = pd.read_parquet(one_run / "robustness" / "robustness.parquet")
     assert sorted(table[table.scenario == "grid"].step.unique()) == [1.0, 2.0]
     assert sorted(table.deviation.unique()) == [-0.1, 0.0, 0.1]
+
+
+def test_open_choices_writes_one_row_per_alternative(tmp_path, monkeypatch):
+    from analysis import open_choices
+
+    monkeypatch.setattr(open_choices, "CHOICES", {"controller.u_max": ["200", "300"]})
+    open_choices.main([str(tmp_path), "--seed", "1"])
+    table = pd.read_parquet(tmp_path / "open_choices.parquet")
+    assert table.value.tolist() == ["200", "300"]
+    assert table["base Sr"].iloc[1] < table["base Sr"].iloc[0]  # a wider rudder limit saturates less
+    assert (tmp_path / "report.md").read_text().startswith("# How much")
