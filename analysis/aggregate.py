@@ -1,7 +1,6 @@
 """python -m analysis.aggregate SWEEP_DIR: seeds and sweeps -> aggregate.parquet, figures, report.md."""
 
 import argparse
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -11,7 +10,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from analysis.common import find_runs, markdown_table, parse_value, run_overrides, write_text  # noqa: E402
+from analysis.common import (  # noqa: E402
+    find_runs, markdown_table, parse_value, report_errors, run_overrides, write_text)
 from fpid import store  # noqa: E402
 from fpid.figures import save  # noqa: E402
 from fpid.report import METRIC_COLUMNS, PAPER  # noqa: E402
@@ -122,11 +122,7 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("sweep_dir", type=Path)
     args = parser.parse_args(argv)
-    try:
-        table = aggregate(args.sweep_dir)
-    except (ValueError, store.RunFileError) as error:
-        print(f"analysis.aggregate: error: {error}", file=sys.stderr)
-        sys.exit(2)
+    table = report_errors("analysis.aggregate", lambda: aggregate(args.sweep_dir))
     print(f"{len(table)} rows -> {args.sweep_dir / 'aggregate.parquet'}, report.md")
 
 

@@ -1,5 +1,6 @@
 """Finding runs, reading their configs and overrides, writing reports atomically."""
 
+import sys
 from pathlib import Path
 
 import yaml
@@ -33,6 +34,8 @@ def run_overrides(run_dir: Path) -> dict[str, str]:
 
 def run_config(run_dir: Path) -> DictConfig:
     """The composed config a run used (from .hydra/config.yaml)."""
+    if not Path(run_dir).is_dir():
+        raise RunFileError(f"{run_dir}: not a run directory")
     path = Path(run_dir) / ".hydra" / "config.yaml"
     if not path.is_file():
         raise RunFileError(f"{path}: missing")
@@ -61,3 +64,12 @@ def markdown_table(frame) -> str:
         cells = [f"{value:.4g}" if isinstance(value, float) else str(value) for value in row]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def report_errors(command: str, action):
+    """Run action(); a bad input or damaged run file becomes one line on stderr and exit code 2."""
+    try:
+        return action()
+    except (ValueError, RunFileError) as error:
+        print(f"{command}: error: {error}", file=sys.stderr)
+        sys.exit(2)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.common import markdown_table, write_text
+from analysis.common import markdown_table, report_errors, write_text
 from fpid import store
 from fpid.hydra_compose import compose
 from fpid.problem import Problem
@@ -46,22 +46,23 @@ def evaluate_choice(choice: str, value: str, seed: int) -> dict:
             "feasible": bool(tuned.feasible)}
 
 
+def evaluate_all(seed: int) -> pd.DataFrame:
+    """One row per alternative of every choice."""
+    rows = []
+    for choice, values in CHOICES.items():
+        for value in values:
+            rows.append(evaluate_choice(choice, value, seed))
+            print(f"{choice} = {value}: done", file=sys.stderr)
+    return pd.DataFrame(rows)
+
+
 def main(argv=None) -> None:
     """Run every alternative (seed 0 by default) and write open_choices.parquet and report.md."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("out_dir", type=Path, nargs="?", default=Path("runs/open_choices"))
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
-    rows = []
-    try:
-        for choice, values in CHOICES.items():
-            for value in values:
-                rows.append(evaluate_choice(choice, value, args.seed))
-                print(f"{choice} = {value}: done", file=sys.stderr)
-    except ValueError as error:
-        print(f"analysis.open_choices: error: {error}", file=sys.stderr)
-        sys.exit(2)
-    table = pd.DataFrame(rows)
+    table = report_errors("analysis.open_choices", lambda: evaluate_all(args.seed))
     store.write_table(table, args.out_dir / "open_choices.parquet")
     text = ["# How much the paper's open choices matter", "",
             f"Each row re-calibrates the baseline fuzzy PID and re-tunes (seed {args.seed}) with one setting "

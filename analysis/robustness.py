@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
 
-from analysis.common import markdown_table, run_config, write_text  # noqa: E402
+from analysis.common import markdown_table, report_errors, run_config, write_text  # noqa: E402
 from analysis.fuzzy_layer import effort_split, tuned_plain_pid  # noqa: E402
 from fpid import store  # noqa: E402
 from fpid.figures import LABELS, save  # noqa: E402
@@ -188,11 +188,8 @@ def main(argv=None) -> None:
     parser.add_argument("--noise-std", type=float, default=0.002, help="m")
     args = parser.parse_args(argv)
     disturbance = {"amplitude": args.wave_amplitude, "frequency": args.wave_frequency, "noise_std": args.noise_std}
-    try:
-        table = robustness(args.run_dir, args.steps, args.parameters, args.deviations, disturbance)
-    except (ValueError, store.RunFileError) as error:
-        print(f"analysis.robustness: error: {error}", file=sys.stderr)
-        sys.exit(2)
+    table = report_errors("analysis.robustness", lambda: robustness(args.run_dir, args.steps, args.parameters,
+                                                                    args.deviations, disturbance))
     print(f"{len(table)} rows -> {args.run_dir / 'robustness' / 'robustness.parquet'}, report.md")
 
 
