@@ -22,3 +22,6 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  callbacks:
+    validate_sweep:  # every job of a sweep is validated before the first one runs
+      _target_: fpid.sweep_check.ValidateSweep

@@ -195,3 +195,13 @@ def test_evaluate_never_returns_nan(quick_problem, X):
     values = frame.drop(columns="feasible").to_numpy(dtype=float)
     assert np.all(np.isfinite(values))
     assert frame.feasible.dtype == bool
+
+
+def test_a_bad_value_in_any_sweep_job_stops_the_sweep_before_it_starts(tmp_path):
+    directory = tmp_path / "sweep"
+    process = app("-m", "+experiment=paper", "seed=0,1", "pso.bounds.kd0=[5,100],[100,5]", "progress=false",
+                  f"hydra.sweep.dir={directory}")
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 2
+    assert "sweep job 1" in stderr and "pso.bounds.kd0" in stderr
+    assert not directory.exists()
