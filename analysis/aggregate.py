@@ -16,7 +16,7 @@ from fpid import store  # noqa: E402
 from fpid.figures import save  # noqa: E402
 from fpid.report import METRIC_COLUMNS, PAPER  # noqa: E402
 
-IGNORED_KEYS = ("seed",)
+IGNORED_KEYS = ("seed", "resume", "workers", "progress", "debug")  # never change a result
 
 
 def collect(sweep_dir) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:

@@ -56,10 +56,11 @@ def test_aggregate_on_synthetic_runs_with_known_means(tmp_path):
     job = 0
     for step, itaes in values.items():
         for seed, itae in enumerate(itaes):
-            fake_run(tmp_path / str(job), [f"seed={seed}", f"sim.step={step}"], itae, ts=step * 10 + seed)
+            resumed = ["resume=true"] if job == 1 else []
+            fake_run(tmp_path / str(job), [f"seed={seed}", f"sim.step={step}", *resumed], itae, ts=step * 10 + seed)
             job += 1
     table = aggregate(tmp_path)
-    assert "sim.step" in table.columns and "seed" not in table.columns
+    assert "sim.step" in table.columns and "seed" not in table.columns and "resume" not in table.columns
     for step, itaes in values.items():
         row = table[(table["sim.step"] == step) & (table.controller == "pso_fuzzy_pid") & (table.metric == "ITAE")]
         assert len(row) == 1
