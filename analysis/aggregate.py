@@ -3,18 +3,14 @@
 import argparse
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from analysis.common import (  # noqa: E402
-    find_runs, markdown_table, parse_value, report_errors, run_overrides, write_text)
-from fpid import store  # noqa: E402
-from fpid.figures import save  # noqa: E402
-from fpid.report import METRIC_COLUMNS, PAPER  # noqa: E402
+from analysis.common import find_runs, markdown_table, parse_value, report_errors, run_overrides, write_text
+from fpid import store
+from fpid.figures import save
+from fpid.report import METRIC_COLUMNS, PAPER
 
 IGNORED_KEYS = ("seed", "resume", "workers", "progress", "debug")  # never change a result
 

@@ -4,20 +4,17 @@ import argparse
 import sys
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from omegaconf import OmegaConf
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from omegaconf import OmegaConf  # noqa: E402
-
-from analysis.common import markdown_table, report_errors, run_config, write_text  # noqa: E402
-from analysis.fuzzy_layer import effort_split, tuned_plain_pid  # noqa: E402
-from fpid import store  # noqa: E402
-from fpid.figures import LABELS, save  # noqa: E402
-from fpid.problem import Problem  # noqa: E402
-from fpid.report import METRIC_COLUMNS  # noqa: E402
+from analysis.common import markdown_table, report_errors, run_config, write_text
+from analysis.fuzzy_layer import effort_split, tuned_plain_pid
+from fpid import store
+from fpid.figures import LABELS, save
+from fpid.problem import Problem
+from fpid.report import METRIC_COLUMNS
 
 COLUMNS = ["scenario", "controller", "step", "parameter", "deviation", *METRIC_COLUMNS, "J", "feasible"]
 
@@ -152,7 +149,8 @@ def report(table: pd.DataFrame, run_metrics: pd.DataFrame, fuzzy: str) -> str:
     lines += ["## Step size (no deviation)", "", markdown_table(wide.reset_index()), ""]
     for scenario in ("disturbance", "staircase"):
         rows = table[table.scenario == scenario]
-        lines += [f"## {scenario.capitalize()}", "", markdown_table(rows[["controller", *METRIC_COLUMNS, "feasible"]]), ""]
+        columns = ["controller", *METRIC_COLUMNS, "feasible"]
+        lines += [f"## {scenario.capitalize()}", "", markdown_table(rows[columns]), ""]
     lines += [fuzzy, "![deviation](deviation.png)", "", "![step](step.png)", ""]
     return "\n".join(lines)
 

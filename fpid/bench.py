@@ -36,7 +36,8 @@ def main(argv=None) -> None:
     kernel = median_seconds(lambda: problem.raw_metrics(X), args.repeats)
     steps = args.particles * samples
     print(f"kernel: {args.particles} particles x {samples} steps, median {kernel * 1e3:.1f} ms "
-          f"-> {steps / kernel:.3g} particle-steps/s on one core ({kernel / steps * 1e9:.1f} ns/step; {diverged} diverged early)")
+          f"-> {steps / kernel:.3g} particle-steps/s on one core "
+          f"({kernel / steps * 1e9:.1f} ns/step; {diverged} diverged early)")
     timings = {}
     for workers in (1, 2):
         with Evaluator(problem, workers) as evaluator:

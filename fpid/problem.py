@@ -43,7 +43,8 @@ class Problem:
         self._evaluator = None
         base = self.raw_metrics(self.baseline)[0]
         if base[5]:
-            raise ValueError("controller: the baseline fuzzy PID diverges; fitness normalisation needs a stable baseline")
+            raise ValueError("controller: the baseline fuzzy PID diverges; "
+                             "fitness normalisation needs a stable baseline")
         self.baseline_metrics = dict(zip(METRIC_COLUMNS, base[:5]))
 
     def _run(self, X: np.ndarray, traces: np.ndarray) -> np.ndarray:

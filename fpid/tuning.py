@@ -1,11 +1,10 @@
 """tune(cfg): constrained PSO over the six parameters with checkpoints after every iteration."""
 
+import hashlib
+import json
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-
-import hashlib
-import json
 
 import numpy as np
 import pandas as pd

@@ -62,7 +62,7 @@ def test_mcap_is_foxglove_ready(run_dir):
         assert schema.encoding == "jsonschema"
         assert set(json.loads(schema.data)["properties"]) == {"t", "r", "z", "e", "ec", "u", "kp", "ki", "kd"}
         count = 0
-        for _, channel, message in reader.iter_messages(topics=["/fuzzy_pid/state"]):
+        for _, _, message in reader.iter_messages(topics=["/fuzzy_pid/state"]):
             payload = json.loads(message.data, parse_constant=refuse_constant)
             assert message.log_time == round(payload["t"] * 1e9)
             count += 1
