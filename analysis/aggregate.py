@@ -7,10 +7,18 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from analysis.common import find_runs, markdown_table, parse_value, report_errors, run_overrides, write_text
+from analysis.common import (
+    find_runs,
+    markdown_table,
+    parse_value,
+    report_errors,
+    run_overrides,
+    write_text,
+)
 from fpid import store
 from fpid.figures import save
-from fpid.report import METRIC_COLUMNS, PAPER
+from fpid.problem import METRIC_COLUMNS
+from fpid.report import PAPER
 
 IGNORED_KEYS = ("seed", "resume", "workers", "progress", "debug")  # never change a result
 

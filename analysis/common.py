@@ -42,6 +42,14 @@ def run_config(run_dir: Path) -> DictConfig:
     return OmegaConf.load(path)
 
 
+def variant(cfg, changes: dict) -> DictConfig:
+    """A resolved copy of cfg with dotted keys set."""
+    copy = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    for key, value in changes.items():
+        OmegaConf.update(copy, key, value, force_add=True)
+    return copy
+
+
 def parse_value(text: str):
     """A swept value as a number where it is one, else the text."""
     try:

@@ -2,12 +2,12 @@
 
 import numpy as np
 import pandas as pd
-from omegaconf import OmegaConf
 
+from analysis.common import variant
 from fpid.problem import Problem
 from fpid.tuning import tune
 
-TERMS = ("base P", "base I", "base D", "fuzzy P", "fuzzy I", "fuzzy D")
+EFFORT_TERMS = ("base P", "base I", "base D", "fuzzy P", "fuzzy I", "fuzzy D")
 
 
 def replay_integral(trace: pd.DataFrame, dt: float, u_max: float) -> np.ndarray:
@@ -33,17 +33,13 @@ def effort_split(problem: Problem, theta) -> pd.DataFrame:
              (trace.kp.to_numpy() - theta[0]) * e, (trace.ki.to_numpy() - theta[1]) * integral,
              (trace.kd.to_numpy() - theta[2]) * ec]
     effort = np.array([np.sum(np.abs(term[:-1])) * dt for term in terms])
-    return pd.DataFrame({"term": TERMS, "effort": effort, "share": effort / effort.sum()})
+    return pd.DataFrame({"term": EFFORT_TERMS, "effort": effort, "share": effort / effort.sum()})
 
 
 def plain_pid_config(cfg):
     """cfg with ku pinned to 0 and ke, kec pinned: a three-parameter PSO with the same budget."""
-    plain = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
-    for name in ("ke", "kec"):
-        value = float(plain.controller[name])
-        plain.pso.bounds[name] = [value, value]
-    plain.pso.bounds.ku = [0.0, 0.0]
-    return plain
+    pinned = {f"pso.bounds.{name}": [float(cfg.controller[name])] * 2 for name in ("ke", "kec")}
+    return variant(cfg, {**pinned, "pso.bounds.ku": [0.0, 0.0]})
 
 
 def tuned_plain_pid(cfg) -> tuple[np.ndarray, pd.Series]:

@@ -7,24 +7,20 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-from omegaconf import OmegaConf
 
-from analysis.common import markdown_table, report_errors, run_config, write_text
+from analysis.common import (
+    markdown_table,
+    report_errors,
+    run_config,
+    variant,
+    write_text,
+)
 from analysis.fuzzy_layer import effort_split, tuned_plain_pid
 from fpid import store
 from fpid.figures import LABELS, save
-from fpid.problem import Problem
-from fpid.report import METRIC_COLUMNS
+from fpid.problem import METRIC_COLUMNS, Problem
 
 COLUMNS = ["scenario", "controller", "step", "parameter", "deviation", *METRIC_COLUMNS, "J", "feasible"]
-
-
-def variant(cfg, changes: dict):
-    """A copy of cfg with dotted keys set."""
-    copy = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
-    for key, value in changes.items():
-        OmegaConf.update(copy, key, value, force_add=True)
-    return copy
 
 
 def evaluate_condition(cfg, params: pd.DataFrame, labels: dict) -> list[dict]:

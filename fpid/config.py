@@ -5,6 +5,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+from omegaconf import DictConfig, OmegaConf
 
 from fpid.plant import check_transfer_function, deviate
 
@@ -14,13 +15,8 @@ WEIGHT_NAMES = ("itae", "energy", "overshoot", "settling_time", "saturation")
 
 def _plain(cfg) -> dict:
     """A plain nested dict from a DictConfig or a mapping."""
-    try:
-        from omegaconf import DictConfig, OmegaConf
-
-        if isinstance(cfg, DictConfig):
-            return OmegaConf.to_container(cfg, resolve=True)
-    except ImportError:  # pragma: no cover - omegaconf ships with hydra-core
-        pass
+    if isinstance(cfg, DictConfig):
+        return OmegaConf.to_container(cfg, resolve=True)
     if not isinstance(cfg, Mapping):
         raise ValueError(f"config: expected a mapping, got {type(cfg).__name__}")
     return dict(cfg)

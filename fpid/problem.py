@@ -9,7 +9,7 @@ from fpid.fuzzy import SLOT_TABLE
 from fpid.kernel import METRICS, TRACE_FIELDS, closed_loop
 from fpid.plant import discretise
 
-METRIC_COLUMNS = ("ITAE", "Ts", "OS", "Eu", "Sr")
+METRIC_COLUMNS = METRICS[:5]  # ITAE, Ts, OS, Eu, Sr
 FEASIBILITY_EPSILON = 1e-12
 
 

@@ -2,7 +2,8 @@
 
 import pandas as pd
 
-METRIC_COLUMNS = ("ITAE", "Ts", "OS", "Eu", "Sr")
+from fpid.problem import METRIC_COLUMNS
+
 PAPER = {  # paper table (abstract, section V): fuzzy PID -> PSO fuzzy PID
     "fuzzy_pid": {"ITAE": 0.2631, "Ts": 2.301, "OS": 0.1494, "Eu": 7980.0, "Sr": 0.004},
     "pso_fuzzy_pid": {"ITAE": 0.1473, "Ts": 1.613, "OS": 0.01839, "Eu": 7935.0, "Sr": 0.003},

@@ -14,7 +14,6 @@ from mcap.writer import Writer
 
 from fpid.kernel import TRACE_FIELDS
 
-CONTROLLERS = ("pid", "fuzzy_pid", "pso_fuzzy_pid")
 TABLES = ("metrics", "params", "history")
 CHECKPOINT = "checkpoint.pkl"
 STATE_SCHEMA = {
