@@ -11,21 +11,23 @@ from fpid.hydra_compose import compose
 from fpid.problem import Problem
 
 
-def median_seconds(function, repeats: int) -> float:
-    """Median wall time (s) of `repeats` calls."""
-    timings = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        timings.append(time.perf_counter() - start)
-    return statistics.median(timings)
+def seconds(function) -> float:
+    """Wall time (s) of one call."""
+    start = time.perf_counter()
+    function()
+    return time.perf_counter() - start
+
+
+def spread(timings: list[float]) -> str:
+    """Median with the range, in ms."""
+    return f"median {statistics.median(timings) * 1e3:.1f} ms (range {min(timings) * 1e3:.0f}-{max(timings) * 1e3:.0f})"
 
 
 def main(argv=None) -> None:
-    """Print the kernel throughput and the evaluator speed-up, medians over repeats."""
+    """Print the kernel throughput and the evaluator speed-up; 1 and 2 workers are timed alternately."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--particles", type=int, default=256)
-    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--repeats", type=int, default=11)
     args = parser.parse_args(argv)
     problem = Problem(compose("paper"))
     rng = np.random.default_rng(0)
@@ -33,18 +35,23 @@ def main(argv=None) -> None:
     X = rng.uniform(lower, upper, (args.particles, lower.size))
     samples = problem.settings.sim.samples
     diverged = int(problem.raw_metrics(X)[:, 5].sum())
-    kernel = median_seconds(lambda: problem.raw_metrics(X), args.repeats)
+    kernel = [seconds(lambda: problem.raw_metrics(X)) for _ in range(args.repeats)]
     steps = args.particles * samples
-    print(f"kernel: {args.particles} particles x {samples} steps, median {kernel * 1e3:.1f} ms "
-          f"-> {steps / kernel:.3g} particle-steps/s on one core "
-          f"({kernel / steps * 1e9:.1f} ns/step; {diverged} diverged early)")
-    timings = {}
+    median = statistics.median(kernel)
+    print(f"kernel: {args.particles} particles x {samples} steps, {spread(kernel)}\n"
+          f"  -> {steps / median:.3g} particle-steps/s on one core ({median / steps * 1e9:.1f} ns/step; "
+          f"{diverged} diverged early)")
+    with Evaluator(problem, 1) as one, Evaluator(problem, 2) as two:
+        one(X), two(X)
+        timings = {1: [], 2: []}
+        for _ in range(args.repeats):
+            timings[1].append(seconds(lambda: one(X)))
+            timings[2].append(seconds(lambda: two(X)))
+    ratios = [a / b for a, b in zip(timings[1], timings[2], strict=True)]
     for workers in (1, 2):
-        with Evaluator(problem, workers) as evaluator:
-            evaluator(X)
-            timings[workers] = median_seconds(lambda: evaluator(X), args.repeats)
-        print(f"evaluator: {workers} worker(s), {args.particles} particles, median {timings[workers] * 1e3:.1f} ms")
-    print(f"speed-up 2 vs 1 worker: {timings[1] / timings[2]:.2f}x")
+        print(f"evaluator: {workers} worker(s), {args.particles} particles, {spread(timings[workers])}")
+    print(f"speed-up 2 vs 1 worker: {statistics.median(timings[1]) / statistics.median(timings[2]):.2f}x "
+          f"(median of paired ratios {statistics.median(ratios):.2f}x)")
 
 
 if __name__ == "__main__":
