@@ -42,7 +42,6 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
     error_outside = np.zeros(LANES)
     error_after = np.zeros(LANES)
     weighted_previous = np.zeros(LANES)
-    stopped = np.zeros(LANES, dtype=np.bool_)
     diverged = np.zeros(LANES, dtype=np.bool_)
     for first in range(0, n_particles, LANES):
         lanes = min(LANES, n_particles - first)
@@ -59,13 +58,12 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
             error_outside[lane] = 0.0
             error_after[lane] = 0.0
             weighted_previous[lane] = 0.0
-            stopped[lane] = False
             diverged[lane] = False
         for k in range(n_samples):
             t = k * dt
             last_sample = k == n_samples - 1
             for lane in range(lanes):
-                if stopped[lane]:
+                if diverged[lane]:
                     continue
                 p = first + lane
                 z = 0.0
@@ -73,7 +71,6 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
                     z += C[i] * x[lane, i]
                 if not (abs(z) <= bound):
                     diverged[lane] = True
-                    stopped[lane] = True
                     continue
                 true_error = reference[k] - z
                 error = true_error - noise[k]
@@ -89,7 +86,6 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
                 raw = kp * error + ki * integral[lane] + kd * derivative
                 if not (abs(raw) <= COMMAND_BOUND):
                     diverged[lane] = True
-                    stopped[lane] = True
                     continue
                 u = min(max(raw, -u_max), u_max)
                 if not (abs(raw) >= u_max and error * raw > 0.0):
