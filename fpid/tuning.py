@@ -67,7 +67,7 @@ def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = N
             raise ValueError(f"resume: {checkpoint} was written with other settings; "
                              "repeat the interrupted run's overrides exactly")
         swarm.restore(saved["swarm"])
-        frames = [saved["history"]]
+        frames = list(saved["frames"])
     own_evaluator = evaluator is None
     evaluator = evaluator or Evaluator(problem, problem.settings.workers)
     try:
@@ -77,8 +77,7 @@ def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = N
             frames.append(history_rows(problem, swarm.iteration, X, scored))
             swarm.tell(scored["J"].to_numpy(), scored["violation"].to_numpy())
             if checkpoint is not None:
-                store.write_checkpoint({"swarm": swarm.state(), "history": pd.concat(frames, ignore_index=True),
-                                        "digest": digest}, checkpoint)
+                store.write_checkpoint({"swarm": swarm.state(), "frames": frames, "digest": digest}, checkpoint)
             if on_iteration is not None:
                 on_iteration(swarm.iteration - 1, swarm)
     finally:
