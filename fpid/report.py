@@ -32,8 +32,7 @@ def comparison_table(metrics: pd.DataFrame) -> str:
     for controller, values in PAPER.items():
         lines.append(line(f"paper {controller}", values))
     ours = ratios(metrics)
-    paper = {name: PAPER["pso_fuzzy_pid"][name] / PAPER["fuzzy_pid"][name] for name in METRIC_COLUMNS[:4]}
-    paper["Sr"] = PAPER["pso_fuzzy_pid"]["Sr"] - PAPER["fuzzy_pid"]["Sr"]
+    paper = ratios(pd.DataFrame([{"controller": name, **values} for name, values in PAPER.items()]))
 
     def change(values):
         cells = [f"{(values[name] - 1) * 100:+11.1f}%" for name in METRIC_COLUMNS[:4]]
