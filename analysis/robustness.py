@@ -17,6 +17,7 @@ from analysis.common import (
 )
 from analysis.fuzzy_layer import effort_split, tuned_plain_pid
 from fpid import store
+from fpid.config import PARAMETER_NAMES
 from fpid.figures import LABELS, save
 from fpid.problem import METRIC_COLUMNS, Problem
 
@@ -25,7 +26,7 @@ COLUMNS = ["scenario", "controller", "step", "parameter", "deviation", *METRIC_C
 
 def evaluate_condition(cfg, params: pd.DataFrame, labels: dict) -> list[dict]:
     """Rows for each controller of params under one condition (constraints against that condition's baseline)."""
-    X = params[["kp0", "ki0", "kd0", "ke", "kec", "ku"]].to_numpy(dtype=float)
+    X = params[list(PARAMETER_NAMES)].to_numpy(dtype=float)
     try:
         scored = Problem(cfg).evaluate(X)
     except ValueError as error:
