@@ -8,6 +8,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from fpid.plant import check_transfer_function, deviate
+from fpid.pso import TOPOLOGIES
 
 PARAMETER_NAMES = ("kp0", "ki0", "kd0", "ke", "kec", "ku")
 WEIGHT_NAMES = ("itae", "energy", "overshoot", "settling_time", "saturation")
@@ -102,6 +103,7 @@ class SimSettings:
     dt: float
     duration: float
     step: float
+    step_time: float = 0.0
     staircase: tuple = ()
     disturbance_amplitude: float = 0.0
     disturbance_frequency: float = 0.0
@@ -123,6 +125,9 @@ class SimSettings:
         step = number(section, "step", "sim")
         if step == 0.0:
             raise ValueError("sim.step: expected a non-zero depth command (m), got 0")
+        step_time = number(section, "step_time", "sim", minimum=0.0, default=0.0)
+        if step_time >= duration:
+            raise ValueError(f"sim.step_time: expected a time before sim.duration = {duration:g} s, got {step_time:g}")
         staircase = []
         for index, stage in enumerate(section.get("staircase") or []):
             if not isinstance(stage, (list, tuple)) or len(stage) != 2:
@@ -132,11 +137,14 @@ class SimSettings:
             staircase.append((time, depth))
         if staircase and staircase[-1][1] == 0.0:
             raise ValueError("sim.staircase: the final depth must be non-zero")
+        if staircase and step_time != 0.0:
+            raise ValueError("sim.step_time: a staircase gives its own times; set sim.step_time=0 with sim.staircase")
         disturbance = dict(section.get("disturbance") or {})
         return cls(
             dt=dt,
             duration=duration,
             step=step,
+            step_time=step_time,
             staircase=tuple(sorted(staircase)),
             disturbance_amplitude=number(disturbance, "amplitude", "sim.disturbance", minimum=0.0, default=0.0),
             disturbance_frequency=number(disturbance, "frequency", "sim.disturbance", minimum=0.0, default=0.0),
@@ -198,6 +206,8 @@ class PsoSettings:
     bounds_policy: str
     selection: str
     include_baseline: bool
+    topology: str
+    restart_patience: int | None
     bounds: np.ndarray = field(repr=False)
 
     @classmethod
@@ -219,6 +229,9 @@ class PsoSettings:
         policy = section.get("bounds_policy", "clip")
         if policy not in ("clip", "reflect"):
             raise ValueError(f"pso.bounds_policy: expected clip or reflect, got {policy!r}")
+        topology = section.get("topology", "global")
+        if topology not in TOPOLOGIES:
+            raise ValueError(f"pso.topology: expected one of {', '.join(TOPOLOGIES)}, got {topology!r}")
         selection = section.get("selection", "penalty")
         if selection not in ("penalty", "feasibility_first"):
             raise ValueError(f"pso.selection: expected penalty or feasibility_first, got {selection!r}")
@@ -233,6 +246,9 @@ class PsoSettings:
             bounds_policy=policy,
             selection=selection,
             include_baseline=bool(section.get("include_baseline", True)),
+            topology=topology,
+            restart_patience=None if section.get("restart_patience") is None
+            else number(section, "restart_patience", "pso", minimum=1, integer=True),
             bounds=bounds,
         )
 

@@ -49,7 +49,7 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
             x[lane, :] = 0.0
             integral[lane] = 0.0
             rate[lane] = 0.0
-            error_previous[lane] = 0.0 if derivative_kick else reference[0] - noise[0]
+            error_previous[lane] = -noise[0]  # at rest before t = 0: command 0, depth 0
             itae[lane] = 0.0
             energy[lane] = 0.0
             saturated[lane] = 0
@@ -59,9 +59,12 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
             error_after[lane] = 0.0
             weighted_previous[lane] = 0.0
             diverged[lane] = False
+        command_previous = 0.0
         for k in range(n_samples):
             t = k * dt
             last_sample = k == n_samples - 1
+            jump = 0.0 if derivative_kick else reference[k] - command_previous  # kept out of de/dt
+            command_previous = reference[k]
             for lane in range(lanes):
                 if diverged[lane]:
                     continue
@@ -74,6 +77,8 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
                     continue
                 true_error = reference[k] - z
                 error = true_error - noise[k]
+                if jump != 0.0:
+                    error_previous[lane] += jump
                 derivative = (filter_time * rate[lane] + error - error_previous[lane]) * filter_gain
                 rate[lane] = derivative
                 error_previous[lane] = error

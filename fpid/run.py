@@ -16,7 +16,7 @@ from fpid import store
 from fpid.config import Settings
 from fpid.evaluate import Evaluator, WorkerError
 from fpid.problem import Problem
-from fpid.report import comparison_table
+from fpid.report import comparison_table, paper_condition
 from fpid.tuning import tune
 
 
@@ -77,7 +77,7 @@ def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     figures.write_figures(directory, traces, result.history)
     store.write_table(params, directory / "params.parquet")
     store.write_table(metrics, directory / "metrics.parquet")
-    print(comparison_table(metrics))
+    print(comparison_table(metrics, params, paper_condition(problem.settings)))
     print(f"run written to {directory}")
     return metrics
 

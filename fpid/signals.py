@@ -17,11 +17,12 @@ def times(sim: SimSettings) -> np.ndarray:
 
 
 def reference(sim: SimSettings) -> np.ndarray:
-    """Depth command (m): a step at t = 0, or the staircase's [time, depth] stages (0 before the first)."""
+    """Depth command (m): 0 until sim.step_time, then sim.step; or the staircase's [time, depth] stages."""
     t = times(sim)
-    if not sim.staircase:
-        return np.full(t.shape, sim.step)
     command = np.zeros(t.shape)
+    if not sim.staircase:
+        command[t >= sim.step_time - 1e-12] = sim.step
+        return command
     for start, depth in sim.staircase:
         command[t >= start - 1e-12] = depth
     return command

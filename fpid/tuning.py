@@ -50,7 +50,8 @@ def make_swarm(problem: Problem) -> Swarm:
     generator, _ = signals.random_streams(problem.settings.seed)
     return Swarm(problem.bounds, p.swarm_size, p.iterations, generator, inertia=(p.inertia_start, p.inertia_end),
                  c1=p.c1, c2=p.c2, velocity_clamp=p.velocity_clamp, bounds_policy=p.bounds_policy,
-                 selection=p.selection, start=problem.baseline if p.include_baseline else None)
+                 selection=p.selection, start=problem.baseline if p.include_baseline else None,
+                 topology=p.topology, restart_patience=p.restart_patience)
 
 
 def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = None,

@@ -28,7 +28,7 @@ def run_app(*overrides, check=True):
 def run_dir(tmp_path_factory):
     directory = tmp_path_factory.mktemp("app") / "run"
     result = run_app("+experiment=paper", *SMALL, f"hydra.run.dir={directory}")
-    assert "paper pso_fuzzy_pid" in result.stdout and "change paper" in result.stdout
+    assert "paper table" in result.stdout and "change paper" in result.stdout and "tuned parameters" in result.stdout
     return directory
 
 

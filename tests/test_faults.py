@@ -181,7 +181,7 @@ def test_damaged_run_file_is_named(finished_run, tmp_path, name, damage):
 
 @pytest.fixture(scope="module")
 def quick_problem():
-    return Problem(fpid.compose("paper", ["sim.duration=0.3"]))
+    return Problem(fpid.compose("paper", ["sim.duration=0.3", "sim.step_time=0"]))
 
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)

@@ -30,12 +30,15 @@ def reference_loop(problem, theta):
     dt, tf, u_max = s.sim.dt, c.derivative_filter, c.u_max
     x = np.zeros(problem.plant.A.shape[0])
     integral, rate = 0.0, 0.0
-    previous = problem.reference[0] - problem.noise[0]
+    previous, command = -problem.noise[0], 0.0  # at rest before t = 0
     rows = []
     for k in range(s.sim.samples):
         z = problem.plant.C @ x
         true_error = problem.reference[k] - z
         error = true_error - problem.noise[k]
+        if not c.derivative_kick:  # a command step bypasses de/dt
+            previous += problem.reference[k] - command
+        command = problem.reference[k]
         rate = (tf * rate + error - previous) / (tf + dt)
         previous = error
         dkp, dki, dkd = grid_mamdani(ke * error, kec * rate)

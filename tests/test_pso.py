@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fpid.pso import Swarm, better, update
+from fpid.pso import Swarm, better, neighbours, update
 
 
 def test_update_with_fixed_random_numbers_by_hand():
@@ -117,3 +117,35 @@ def test_state_restore_continues_identically():
         X = resumed.ask()
         resumed.tell(sphere(X), np.zeros(30))
     np.testing.assert_array_equal(resumed.best_position, straight.best_position)
+
+
+@pytest.mark.parametrize("topology, size, width", [("global", 6, 6), ("ring", 7, 3), ("von_neumann", 12, 5)])
+def test_neighbourhoods_hold_each_particle_and_are_symmetric(topology, size, width):
+    members = neighbours(size, topology)
+    assert members.shape == (size, width)
+    for particle, row in enumerate(members):
+        assert particle in row
+        for other in row:
+            assert particle in members[other]
+
+
+def test_ring_follows_the_best_neighbour_not_the_global_best():
+    swarm = Swarm(np.array([[0.0, 1.0]]), 5, 10, np.random.default_rng(0), topology="ring")
+    swarm.position = np.linspace(0, 1, 5)[:, None]
+    swarm.tell(np.array([5.0, 4.0, 3.0, 2.0, 1.0]), np.zeros(5))
+    best = swarm.neighbourhood_best()[:, 0]
+    # particle 0's neighbours are 4, 0, 1: particle 4 (J = 1) leads; particle 1's are 0, 1, 2: particle 2
+    assert best[0] == 1.0 and best[1] == 0.5 and best[2] == 0.75
+
+
+def test_a_stalled_swarm_restarts_all_but_its_best():
+    swarm = Swarm(np.array([[0.0, 1.0], [0.0, 1.0]]), 4, 10, np.random.default_rng(0), restart_patience=2)
+    swarm.tell(np.array([3.0, 1.0, 2.0, 4.0]), np.zeros(4))
+    kept = swarm.personal_best[1].copy()
+    swarm.tell(np.full(4, 9.0), np.zeros(4))
+    assert swarm.stalled == 1
+    swarm.tell(np.full(4, 9.0), np.zeros(4))  # second stalled iteration: restart
+    assert swarm.stalled == 0 and swarm.best_index == 1
+    np.testing.assert_array_equal(swarm.personal_best[1], kept)
+    assert np.all(np.isinf(swarm.personal_fitness[[0, 2, 3]]))
+    assert np.all(swarm.velocity[[0, 2, 3]] == 0.0)

@@ -11,4 +11,4 @@ output_scales:  # full-scale correction 3*scale: 10 % of Kp0, 60 % of Ki0, 17 % 
   kd: 2.0
 u_max: 200.0            # rudder saturation, same units as u (our choice)
 derivative_filter: 0.01 # s, first-order filter on de/dt (Simulink's default N = 100)
-derivative_kick: false  # false: de/dt starts at 0 (no kick from the step at t = 0)
+derivative_kick: false  # false: command steps bypass de/dt (no kick); true: de/dt of e, as Simulink's PID block

@@ -1,0 +1,29 @@
+"""analysis.calibrate: residuals on known values, and the same seed gives the same calibration."""
+
+import pandas as pd
+import pytest
+
+from analysis.calibrate import TARGET, calibrate, objective_value, residuals, within_targets
+
+
+def test_residuals_are_relative_and_sr_has_a_free_band():
+    exact = residuals(TARGET)
+    assert all(value == 0.0 for value in exact.values())
+    off = residuals({**TARGET, "ITAE": TARGET["ITAE"] * 1.1, "Sr": TARGET["Sr"] + 0.0003})
+    assert off["r_ITAE"] == pytest.approx(0.1) and off["r_Sr"] == 0.0
+    far = residuals({**TARGET, "Sr": TARGET["Sr"] - 0.0014})
+    assert far["r_Sr"] == pytest.approx(1.0)  # 0.001 beyond the free 0.0004
+    assert objective_value({**off, "r_Sr": 0.0}) == pytest.approx(0.01)
+    rows = pd.DataFrame([exact, off, {**exact, "r_Ts": 0.06}])
+    assert within_targets(rows).tolist() == [True, False, False]
+
+
+def test_same_seed_same_calibration(tmp_path):
+    small = {"generations": 6, "population": 4, "bins": 1, "workers": 1}
+    first = calibrate(tmp_path / "a", seed=3, **small)
+    second = calibrate(tmp_path / "b", seed=3, **small)
+    pd.testing.assert_series_equal(first, second)
+    for name in ("calibration.parquet", "finalists.parquet"):
+        assert pd.read_parquet(tmp_path / "a" / name).equals(pd.read_parquet(tmp_path / "b" / name))
+    text = (tmp_path / "a" / "report.md").read_text()
+    assert "How flat the optimum is" in text and "derivative_kick" in text
