@@ -12,29 +12,40 @@ from fpid.hydra_compose import compose
 from fpid.problem import Problem
 from fpid.tuning import tune
 
-CHOICES = {  # choice -> alternatives (the first of each is our default)
-    "fitness.saturation_tolerance": ["0.001", "0.002", "null"],
-    "controller.u_max": ["200", "150", "300"],
-    "sim.dt": ["0.001", "0.0005", "0.002"],
-    "controller.derivative_filter": ["0.01", "0.005", "0.02"],
-    "controller.derivative_kick": ["false", "true"],
-    "controller.kec": ["0.45", "0.15", "1.5"],
-    "output scales": ["x1", "x5"],
-    "pso.selection": ["penalty", "feasibility_first"],
+CHOICES = {  # choice -> alternatives to the paper experiment's value (conf/experiment/paper.yaml)
+    "fitness.saturation_tolerance": ["0.002", "null"],
+    "controller.u_max": ["200", "250"],
+    "sim.dt": ["0.0005", "0.002"],
+    "controller.derivative_filter": ["0.008", "0.016"],
+    "controller.derivative_kick": ["false"],
+    "controller.kec": ["0.35", "1.35"],
+    "output scales": ["x0.5", "x2"],
+    "pso.bounds.kp0": ["[50,450]", "[50,1000]"],
+    "pso.selection": ["feasibility_first"],
+    "pso.topology": ["von_neumann"],
 }
-SCALED = ["controller.output_scales.kp=50", "controller.output_scales.ki=0.5", "controller.output_scales.kd=10"]
+DEFAULTS = "paper experiment"
+SCALE_KEYS = ("kp", "ki", "kd")
 
 
-def overrides_for(choice: str, value: str) -> list[str]:
-    """Hydra overrides for one alternative."""
+def overrides_for(cfg, choice: str, value: str) -> list[str]:
+    """Hydra overrides for one alternative (none for the paper experiment's own values)."""
+    if value == DEFAULTS:
+        return []
     if choice == "output scales":
-        return SCALED if value == "x5" else []
+        factor = float(value[1:])
+        return [f"controller.output_scales.{key}={cfg.controller.output_scales[key] * factor}" for key in SCALE_KEYS]
     return [f"{choice}={value}"]
+
+
+def constraints_label(cfg) -> str:
+    """Which constraints a row's feasibility is judged under."""
+    return "energy only" if cfg.fitness.saturation_tolerance is None else "energy and saturation"
 
 
 def evaluate_choice(choice: str, value: str, seed: int) -> dict:
     """Baseline and tuned metrics under one alternative, as one row."""
-    cfg = compose("paper", overrides_for(choice, value) + [f"seed={seed}", "workers=1"])
+    cfg = compose("paper", overrides_for(compose("paper"), choice, value) + [f"seed={seed}", "workers=1"])
     problem = Problem(cfg)
     result = tune(cfg, problem=problem)
     base = problem.baseline_metrics
@@ -43,12 +54,12 @@ def evaluate_choice(choice: str, value: str, seed: int) -> dict:
             "ITAE ratio": tuned.ITAE / base["ITAE"], "Ts ratio": tuned.Ts / base["Ts"],
             "OS ratio": tuned.OS / base["OS"], "Eu ratio": tuned.Eu / base["Eu"], "Sr change": tuned.Sr - base["Sr"],
             "tuned kp0": result.best_theta[0], "tuned ku": result.best_theta[5], "J": result.best_J,
-            "feasible": bool(tuned.feasible)}
+            "feasible": bool(tuned.feasible), "feasible under": constraints_label(cfg)}
 
 
 def evaluate_all(seed: int) -> pd.DataFrame:
     """One row per alternative of every choice."""
-    rows = []
+    rows = [evaluate_choice("defaults", DEFAULTS, seed)]
     for choice, values in CHOICES.items():
         for value in values:
             rows.append(evaluate_choice(choice, value, seed))
@@ -58,15 +69,18 @@ def evaluate_all(seed: int) -> pd.DataFrame:
 
 def main(argv=None) -> None:
     """Run every alternative (seed 0 by default) and write open_choices.parquet and report.md."""
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("out_dir", type=Path, nargs="?", default=Path("runs/open_choices"))
-    parser.add_argument("--seed", type=int, default=0)
+    parser = argparse.ArgumentParser(prog="python -m analysis.open_choices", description=__doc__)
+    parser.add_argument("out_dir", type=Path, nargs="?", default=Path("runs/open_choices"),
+                        help="where open_choices.parquet and report.md go (default runs/open_choices)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of every re-tuning (default 0)")
     args = parser.parse_args(argv)
     table = report_errors("analysis.open_choices", lambda: evaluate_all(args.seed))
     store.write_table(table, args.out_dir / "open_choices.parquet")
     text = ["# How much the paper's open choices matter", "",
-            f"Each row re-calibrates the baseline fuzzy PID and re-tunes (seed {args.seed}) with one setting "
-            "changed; the first row of each choice is our default.", "", markdown_table(table), ""]
+            f"Each row re-evaluates the baseline fuzzy PID and re-tunes (seed {args.seed}) with one setting of the "
+            "paper experiment changed; the first row is the paper experiment itself. Ratios are tuned / baseline "
+            "under that row's setting; 'feasible under' names the constraints the row is judged by.", "",
+            markdown_table(table), ""]
     write_text("\n".join(text), args.out_dir / "report.md")
     print(markdown_table(table))
 

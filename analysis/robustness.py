@@ -53,8 +53,8 @@ def robustness_table(cfg, params: pd.DataFrame, steps, parameters, deviations, d
     nominal = {"step": 1.0, "parameter": "none", "deviation": 0.0}
     disturbed = variant(cfg, {f"sim.disturbance.{key}": value for key, value in disturbance.items()})
     rows += evaluate_condition(disturbed, params, {"scenario": "disturbance", **nominal})
-    stairs = variant(cfg, {"sim.staircase": staircase, "sim.duration": max(float(cfg.sim.duration),
-                                                                          staircase[-1][0] + 5.0)})
+    stairs = variant(cfg, {"sim.staircase": staircase, "sim.step_time": 0.0,
+                           "sim.duration": max(float(cfg.sim.duration), staircase[-1][0] + 5.0)})
     rows += evaluate_condition(stairs, params, {"scenario": "staircase", **nominal, "step": float(staircase[-1][1])})
     return pd.DataFrame(rows)[COLUMNS]
 

@@ -118,6 +118,7 @@ def test_open_choices_writes_one_row_per_alternative(tmp_path, monkeypatch):
     monkeypatch.setattr(open_choices, "CHOICES", {"controller.u_max": ["200", "300"]})
     open_choices.main([str(tmp_path), "--seed", "1"])
     table = pd.read_parquet(tmp_path / "open_choices.parquet")
-    assert table.value.tolist() == ["200", "300"]
-    assert table["base Sr"].iloc[1] < table["base Sr"].iloc[0]  # a wider rudder limit saturates less
+    assert table.value.tolist() == ["paper experiment", "200", "300"]
+    assert table["base Sr"].iloc[2] < table["base Sr"].iloc[1]  # a wider rudder limit saturates less
+    assert table["feasible under"].iloc[0] == "energy and saturation"
     assert (tmp_path / "report.md").read_text().startswith("# How much")
