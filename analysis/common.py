@@ -38,6 +38,10 @@ def run_config(run_dir: Path) -> DictConfig:
         raise RunFileError(f"{run_dir}: not a run directory")
     path = Path(run_dir) / ".hydra" / "config.yaml"
     if not path.is_file():
+        jobs = sorted(job.parent.parent for job in Path(run_dir).glob("*/.hydra/config.yaml"))
+        if jobs:
+            raise RunFileError(f"{run_dir}: a sweep folder of {len(jobs)} runs, not a run; give one of its jobs, "
+                               f"e.g. {jobs[0]}")
         raise RunFileError(f"{path}: missing")
     return OmegaConf.load(path)
 

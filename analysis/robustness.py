@@ -1,7 +1,9 @@
 """python -m analysis.robustness RUN_DIR: the run's controllers, not re-tuned, over steps and model error."""
 
 import argparse
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -40,6 +42,34 @@ def evaluate_condition(cfg, params: pd.DataFrame, labels: dict) -> list[dict]:
     return rows
 
 
+def deviation_names(cfg) -> list[str]:
+    """Plant deviations that change something: gain, and den_sK for each non-zero s^K coefficient below the leading one."""
+    den = [float(value) for value in cfg.plant.den]
+    order = len(den) - 1
+    return ["gain"] + [f"den_s{power}" for power in range(order - 1, -1, -1) if den[order - power] != 0.0]
+
+
+def check_grid(cfg, steps, parameters, deviations) -> None:
+    """ValueError naming the first bad argument: an unknown or ineffective parameter, a deviation not a fraction."""
+    known = deviation_names(cfg)
+    for parameter in parameters:
+        if parameter not in known:
+            raise ValueError(f"--parameters: {parameter!r} is not one of {', '.join(known)} "
+                             "(the coefficients of this plant that are non-zero)")
+    for deviation in deviations:
+        if not -1.0 < deviation < 1.0:
+            raise ValueError(f"--deviations: {deviation:g} is not a fraction in (-1, 1); "
+                             f"for {deviation:g} % give {deviation / 100:g}")
+    for step in steps:
+        if step == 0.0:
+            raise ValueError("--steps: a step of 0 m has no response to measure")
+
+
+def nominal_step(cfg) -> float:
+    """The run's own step (m): the grid's nominal point."""
+    return float(cfg.sim.step)
+
+
 def robustness_table(cfg, params: pd.DataFrame, steps, parameters, deviations, disturbance: dict,
                      staircase: list) -> pd.DataFrame:
     """Every controller over step x parameter x deviation, plus disturbance and staircase scenarios."""
@@ -47,10 +77,11 @@ def robustness_table(cfg, params: pd.DataFrame, steps, parameters, deviations, d
     for step in steps:
         for parameter in parameters:
             for deviation in deviations:
-                condition = variant(cfg, {"sim.step": float(step), f"plant.deviation.{parameter}": float(deviation)})
+                condition = variant(cfg, {"sim.step": float(step), "sim.staircase": [],
+                                          f"plant.deviation.{parameter}": float(deviation)})
                 rows += evaluate_condition(condition, params, {"scenario": "grid", "step": float(step),
                                                                "parameter": parameter, "deviation": float(deviation)})
-    nominal = {"step": 1.0, "parameter": "none", "deviation": 0.0}
+    nominal = {"step": nominal_step(cfg), "parameter": "none", "deviation": 0.0}
     disturbed = variant(cfg, {f"sim.disturbance.{key}": value for key, value in disturbance.items()})
     rows += evaluate_condition(disturbed, params, {"scenario": "disturbance", **nominal})
     stairs = variant(cfg, {"sim.staircase": staircase, "sim.step_time": 0.0,
@@ -59,9 +90,9 @@ def robustness_table(cfg, params: pd.DataFrame, steps, parameters, deviations, d
     return pd.DataFrame(rows)[COLUMNS]
 
 
-def deviation_figure(table: pd.DataFrame, parameters):
-    """Metrics against deviation at step 1 m, one row per parameter, one line per controller."""
-    grid = table[(table.scenario == "grid") & (table.step == 1.0)]
+def deviation_figure(table: pd.DataFrame, parameters, step: float):
+    """Metrics against deviation at the nominal step, one row per parameter, one line per controller."""
+    grid = table[(table.scenario == "grid") & (table.step == step)]
     metrics = ["ITAE", "Ts", "OS", "Eu"]
     figure, axes = plt.subplots(len(parameters), len(metrics), figsize=(13, 2.8 * len(parameters)), squeeze=False)
     for r, parameter in enumerate(parameters):
@@ -77,15 +108,21 @@ def deviation_figure(table: pd.DataFrame, parameters):
 
 
 def step_figure(table: pd.DataFrame):
-    """Metrics against step size at zero deviation."""
+    """Metrics against step size at zero deviation; ITAE on a log axis, the steps labelled as given."""
     grid = table[(table.scenario == "grid") & (table.deviation == 0.0)]
     grid = grid[grid.parameter == grid.parameter.iloc[0]]
-    metrics = ["ITAE", "Ts", "OS", "Sr"]
-    figure, axes = plt.subplots(1, len(metrics), figsize=(13, 3))
-    for axis, metric in zip(axes, metrics):
+    steps = sorted(grid.step.unique())
+    panels = [("ITAE", "ITAE (m s²)", "log"), ("Ts", "Ts (s)", "linear"), ("OS", "OS (fraction of the step)", "symlog"),
+              ("Sr", "Sr (fraction of samples)", "linear")]
+    figure, axes = plt.subplots(1, len(panels), figsize=(14, 3.2))
+    for axis, (metric, label, yscale) in zip(axes, panels):
         for controller, group in grid.groupby("controller", sort=False):
             axis.plot(group.step, group[metric], marker="o", label=LABELS.get(controller, controller))
-        axis.set(xlabel="step (m)", ylabel=metric, xscale="log")
+        axis.set_xscale("log")
+        axis.set_xticks(steps, [f"{value:g}" for value in steps])
+        axis.minorticks_off()
+        axis.set_yscale(yscale, **({"linthresh": 0.01} if yscale == "symlog" else {}))
+        axis.set(xlabel="step (m)", ylabel=label)
         axis.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     figure.tight_layout()
@@ -126,20 +163,20 @@ def fuzzy_section(cfg, params: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
-def report(table: pd.DataFrame, run_metrics: pd.DataFrame, fuzzy: str) -> str:
+def report(table: pd.DataFrame, run_metrics: pd.DataFrame, fuzzy: str, step: float) -> str:
     """report.md for one run's robustness."""
-    nominal = table[(table.scenario == "grid") & (table.step == 1.0) & (table.deviation == 0.0)]
+    nominal = table[(table.scenario == "grid") & (table.step == step) & (table.deviation == 0.0)]
     nominal = nominal.drop_duplicates("controller")
     lines = ["# Robustness of one run's controllers (not re-tuned)", "",
              "Feasible = within the energy and saturation constraints relative to the baseline fuzzy PID "
-             "under the same condition.", "", "## Nominal point (step 1 m, no deviation)", "",
+             "under the same condition.", "", f"## Nominal point (step {step:g} m, no deviation)", "",
              markdown_table(nominal[["controller", *METRIC_COLUMNS, "feasible"]]), "",
              "The run's own metrics:", "", markdown_table(run_metrics[["controller", *METRIC_COLUMNS]]), ""]
-    grid = table[(table.scenario == "grid") & (table.step == 1.0)]
+    grid = table[(table.scenario == "grid") & (table.step == step)]
     for parameter, group in grid.groupby("parameter", sort=False):
         wide = group.pivot_table(index="deviation", columns="controller", values=["ITAE", "OS"], sort=False)
         wide.columns = [f"{metric} {controller}" for metric, controller in wide.columns]
-        lines += [f"## Plant {parameter} deviation (step 1 m)", "", markdown_table(wide.reset_index()), ""]
+        lines += [f"## Plant {parameter} deviation (step {step:g} m)", "", markdown_table(wide.reset_index()), ""]
     steps = table[(table.scenario == "grid") & (table.deviation == 0.0)].drop_duplicates(["controller", "step"])
     wide = steps.pivot_table(index="step", columns="controller", values=["ITAE", "OS", "Sr"], sort=False)
     wide.columns = [f"{metric} {controller}" for metric, controller in wide.columns]
@@ -154,30 +191,48 @@ def report(table: pd.DataFrame, run_metrics: pd.DataFrame, fuzzy: str) -> str:
 
 def robustness(run_dir, steps=(0.5, 1.0, 2.0, 5.0), parameters=("gain", "den_s3", "den_s2"),
                deviations=(-0.3, -0.15, 0.0, 0.15, 0.3), disturbance=None, staircase=None) -> pd.DataFrame:
-    """Write RUN_DIR/robustness/{robustness.parquet, deviation.png, step.png, report.md}; the table back."""
+    """Write RUN_DIR/robustness/{robustness.parquet, deviation.png, step.png, report.md}; the table back.
+
+    The run's own step and a zero deviation are always in the grid (the nominal point); the folder is
+    written whole or not at all.
+    """
     run_dir = Path(run_dir)
     cfg = run_config(run_dir)
+    check_grid(cfg, steps, parameters, deviations)
     params = store.read_table(run_dir / "params.parquet")
     run_metrics = store.read_table(run_dir / "metrics.parquet")
     disturbance = disturbance or {"amplitude": 20.0, "frequency": 0.5, "noise_std": 0.002}
     staircase = staircase or [[0.0, 1.0], [5.0, 2.0], [10.0, 3.0]]
+    step = nominal_step(cfg)
+    steps = sorted({float(value) for value in steps} | {step})
+    deviations = sorted({float(value) for value in deviations} | {0.0})
     table = robustness_table(cfg, params, steps, parameters, deviations, disturbance, staircase)
+    text = report(table, run_metrics, fuzzy_section(cfg, params), step)
     out = run_dir / "robustness"
-    store.write_table(table, out / "robustness.parquet")
-    save(deviation_figure(table, parameters), out / "deviation.png")
-    save(step_figure(table), out / "step.png")
-    write_text(report(table, run_metrics, fuzzy_section(cfg, params)), out / "report.md")
+    staging = Path(tempfile.mkdtemp(prefix=".robustness.", dir=run_dir))
+    try:
+        store.write_table(table, staging / "robustness.parquet")
+        save(deviation_figure(table, parameters, step), staging / "deviation.png")
+        save(step_figure(table), staging / "step.png")
+        write_text(text, staging / "report.md")
+        shutil.rmtree(out, ignore_errors=True)
+        staging.rename(out)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
     return table
 
 
 def main(argv=None) -> None:
     """Command line entry point."""
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("run_dir", type=Path)
-    parser.add_argument("--steps", type=float, nargs="+", default=[0.5, 1.0, 2.0, 5.0], help="depth steps (m)")
-    parser.add_argument("--parameters", nargs="+", default=["gain", "den_s3", "den_s2"])
+    parser = argparse.ArgumentParser(prog="python -m analysis.robustness", description=__doc__)
+    parser.add_argument("run_dir", type=Path, help="a run directory (holding .hydra/config.yaml and params.parquet)")
+    parser.add_argument("--steps", type=float, nargs="+", default=[0.5, 1.0, 2.0, 5.0],
+                        help="depth steps (m); the run's own step is always added (default 0.5 1 2 5)")
+    parser.add_argument("--parameters", nargs="+", default=["gain", "den_s3", "den_s2"],
+                        help="plant deviations: gain, and den_sK for each non-zero s^K denominator coefficient "
+                             "below the leading one (the paper's plant: gain den_s3 den_s2)")
     parser.add_argument("--deviations", type=float, nargs="+", default=[-0.3, -0.15, 0.0, 0.15, 0.3],
-                        help="fractions")
+                        help="fractions in (-1, 1), e.g. -0.3 for -30 %%; 0 is always added")
     parser.add_argument("--wave-amplitude", type=float, default=20.0, help="rudder-equivalent units")
     parser.add_argument("--wave-frequency", type=float, default=0.5, help="Hz")
     parser.add_argument("--noise-std", type=float, default=0.002, help="m")

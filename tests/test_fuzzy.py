@@ -10,11 +10,12 @@ import skfuzzy
 from fpid.fuzzy import RULES, TERMS, infer, membership, parse_rule_table
 
 PAPER = Path(__file__).resolve().parents[2] / "shared" / "paper" / "000_547cdc08aa33f24f.txt"
+TABLE_II = Path(__file__).resolve().parent / "data" / "paper_table_ii.tex"  # verbatim copy of the paper's Table II
 
 
 def paper_table_cells() -> list[list[str]]:
-    """Table II cells straight from the paper's LaTeX source, rows e = NB..PB."""
-    text = PAPER.read_text()
+    """Table II cells straight from the paper's LaTeX, rows e = NB..PB."""
+    text = TABLE_II.read_text()
     body = text[text.index(r"\caption{Model comparison"):]
     rows = []
     for line in body.splitlines():
@@ -27,6 +28,11 @@ def paper_table_cells() -> list[list[str]]:
 
 
 @pytest.mark.skipif(not PAPER.is_file(), reason="paper source not beside the repository")
+def test_the_table_copy_is_verbatim_from_the_paper():
+    copy = TABLE_II.read_text().split("\n", 1)[1].strip()
+    assert copy in PAPER.read_text()
+
+
 def test_rule_table_matches_the_paper_cell_by_cell():
     rows = paper_table_cells()
     assert len(rows) == 7

@@ -1,5 +1,6 @@
 """Multirun sweeps through the joblib and submitit_local launchers, and the analysis commands."""
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -122,3 +123,47 @@ def test_open_choices_writes_one_row_per_alternative(tmp_path, monkeypatch):
     assert table["base Sr"].iloc[2] < table["base Sr"].iloc[1]  # a wider rudder limit saturates less
     assert table["feasible under"].iloc[0] == "energy and saturation"
     assert (tmp_path / "report.md").read_text().startswith("# How much")
+
+
+def robustness_command(run_dir, *arguments):
+    """python -m analysis.robustness RUN_DIR arguments; the finished process."""
+    command = [sys.executable, "-m", "analysis.robustness", str(run_dir), *arguments]
+    return subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
+
+
+@pytest.mark.parametrize("arguments, key", [(["--deviations", "30"], "--deviations"),
+                                            (["--parameters", "foo"], "--parameters"),
+                                            (["--parameters", "den_s1"], "--parameters")])
+def test_robustness_refuses_bad_arguments_in_one_line_and_writes_nothing(tmp_path, one_run, arguments, key):
+    copy = tmp_path / "run"
+    shutil.copytree(one_run, copy, ignore=shutil.ignore_patterns("robustness"))
+    result = robustness_command(copy, *arguments)
+    assert result.returncode == 2
+    assert len(result.stderr.strip().splitlines()) == 1 and key in result.stderr
+    assert not (copy / "robustness").exists() and not list(copy.glob(".robustness.*"))
+
+
+def test_robustness_always_holds_the_nominal_point(one_run):
+    table = robustness(one_run, steps=(2.0,), parameters=("gain",), deviations=(-0.1, 0.1))
+    grid = table[table.scenario == "grid"]
+    assert sorted(grid.step.unique()) == [1.0, 2.0] and sorted(grid.deviation.unique()) == [-0.1, 0.0, 0.1]
+    assert "## Nominal point (step 1 m, no deviation)" in (one_run / "robustness" / "report.md").read_text()
+    nominal = grid[(grid.step == 1.0) & (grid.deviation == 0.0)]
+    assert len(nominal) == 3 and nominal.ITAE.notna().all()
+
+
+def test_robustness_of_a_staircase_run_varies_the_step(tmp_path, one_run):
+    copy = tmp_path / "stairs"
+    shutil.copytree(one_run, copy, ignore=shutil.ignore_patterns("robustness"))
+    config = yaml.safe_load((copy / ".hydra" / "config.yaml").read_text())
+    config["sim"].update(staircase=[[0, 1], [4, 2]], step_time=0.0)
+    (copy / ".hydra" / "config.yaml").write_text(yaml.safe_dump(config))
+    table = robustness(copy, steps=(0.5, 2.0), parameters=("gain",), deviations=(0.0,))
+    itae = table[(table.scenario == "grid") & (table.controller == "fuzzy_pid")].set_index("step").ITAE
+    assert itae[0.5] < itae[1.0] < itae[2.0]
+
+
+def test_robustness_on_a_sweep_folder_says_so(tmp_path, one_run):
+    shutil.copytree(one_run, tmp_path / "sweep" / "0", ignore=shutil.ignore_patterns("robustness"))
+    result = robustness_command(tmp_path / "sweep")
+    assert result.returncode == 2 and "a sweep folder of 1 runs" in result.stderr
