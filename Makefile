@@ -2,6 +2,21 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+VERSION := import sys; print(sys.version.split()[0])
+
+# PYTHON given on the command line or in the environment: a .venv of another Python is rebuilt.
+ifneq ($(origin PYTHON),file)
+  WANTED := $(shell $(PYTHON) -c '$(VERSION)' 2>/dev/null)
+  FOUND := $(shell test -x $(PY) && $(PY) -c '$(VERSION)' 2>/dev/null)
+  ifneq ($(WANTED),)
+    ifneq ($(FOUND),)
+      ifneq ($(WANTED),$(FOUND))
+        $(info make: .venv runs Python $(FOUND) but PYTHON=$(PYTHON) is $(WANTED): rebuilding .venv)
+        $(shell rm -rf $(VENV))
+      endif
+    endif
+  endif
+endif
 
 .PHONY: setup paper test bench clean
 

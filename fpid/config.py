@@ -11,6 +11,7 @@ from fpid.plant import check_transfer_function, deviate
 from fpid.pso import TOPOLOGIES
 
 PARAMETER_NAMES = ("kp0", "ki0", "kd0", "ke", "kec", "ku")
+SETTLING_SHARE = 0.2  # the final command must hold over at least this share of the simulation
 WEIGHT_NAMES = ("itae", "energy", "overshoot", "settling_time", "saturation")
 
 
@@ -126,8 +127,6 @@ class SimSettings:
         if step == 0.0:
             raise ValueError("sim.step: expected a non-zero depth command (m), got 0")
         step_time = number(section, "step_time", "sim", minimum=0.0, default=0.0)
-        if step_time >= duration:
-            raise ValueError(f"sim.step_time: expected a time before sim.duration = {duration:g} s, got {step_time:g}")
         staircase = []
         for index, stage in enumerate(section.get("staircase") or []):
             if not isinstance(stage, (list, tuple)) or len(stage) != 2:
@@ -137,6 +136,12 @@ class SimSettings:
             staircase.append((time, depth))
         if staircase and staircase[-1][1] == 0.0:
             raise ValueError("sim.staircase: the final depth must be non-zero")
+        last_change = max([time for time, _ in staircase], default=step_time)
+        if duration - last_change < SETTLING_SHARE * duration:
+            key = "sim.staircase" if staircase else "sim.step_time"
+            raise ValueError(f"{key}: the last command change at {last_change:g} s leaves {duration - last_change:g} s "
+                             f"of the {duration:g} s simulation to settle; give the final command at least the last "
+                             f"fifth (sim.duration >= {last_change / (1 - SETTLING_SHARE):g} s)")
         if staircase and step_time != 0.0:
             raise ValueError("sim.step_time: a staircase gives its own times; set sim.step_time=0 with sim.staircase")
         disturbance = dict(section.get("disturbance") or {})

@@ -50,7 +50,7 @@ def _cell(value, width: int = 12, form: str = ".4g") -> str:
 
 def _difference(ours: float, paper: float | None, name: str) -> str:
     """Ours against the paper: relative for ITAE, Ts, OS, Eu; a difference for Sr."""
-    if paper is None:
+    if paper is None or not (math.isfinite(ours) and math.isfinite(paper)) or (name != "Sr" and paper == 0):
         return f"{'-':>12s}"
     if name == "Sr":
         return f"{ours - paper:+12.4f}"
@@ -82,8 +82,8 @@ def comparison_table(metrics: pd.DataFrame, params: pd.DataFrame | None = None, 
     ours = ratios(metrics)
 
     def change(values):
-        cells = [_difference(values[name] + 0.0, 1.0, name) for name in METRIC_COLUMNS[:4]]
-        return "".join(cells) + f"{values['Sr']:+12.4f}"
+        cells = [_difference(values[name], 1.0, name) for name in METRIC_COLUMNS[:4]]
+        return "".join(cells) + _difference(values["Sr"], 0.0, "Sr")
 
     lines.append(f"{'change ours (tuned/base)':26s}" + change(ours))
     if condition is None:

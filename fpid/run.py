@@ -94,6 +94,16 @@ def _discard_if_fresh(directory: Path, resume: bool) -> None:
         shutil.rmtree(directory, ignore_errors=True)
 
 
+def interrupt_message(directory: Path, resume: bool, name: str) -> str:
+    """What an interrupt leaves: how to resume from the checkpoint, or that there was nothing to keep."""
+    checkpoint = directory / store.CHECKPOINT
+    if checkpoint.is_file():
+        return (f"interrupted ({name}); the last completed iteration is in {checkpoint}.\nfpid: continue with the "
+                f"same overrides plus hydra.run.dir={directory} resume=true")
+    _discard_if_fresh(directory, resume)
+    return f"interrupted ({name}) before the first iteration completed: nothing to resume; start the run again"
+
+
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> None:
     """Entry point: validate, run, and turn bad input or an interrupt into one clear line."""
@@ -114,9 +124,7 @@ def main(cfg: DictConfig) -> None:
         print(f"fpid: error: {error}; resume with hydra.run.dir={directory} resume=true", file=sys.stderr)
         sys.exit(1)
     except (Interrupted, KeyboardInterrupt) as error:
-        print(f"\nfpid: interrupted ({error or 'SIGINT'}); the last completed iteration is in "
-              f"{directory / store.CHECKPOINT}.\nfpid: continue with the same overrides plus "
-              f"hydra.run.dir={directory} resume=true", file=sys.stderr)
+        print(f"\nfpid: {interrupt_message(directory, resume, str(error) or 'SIGINT')}", file=sys.stderr)
         sys.exit(130)
     finally:
         for sig, handler in previous.items():

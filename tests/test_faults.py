@@ -205,3 +205,31 @@ def test_a_bad_value_in_any_sweep_job_stops_the_sweep_before_it_starts(tmp_path)
     assert process.returncode == 2
     assert "sweep job 1" in stderr and "pso.bounds.kd0" in stderr
     assert not directory.exists()
+
+
+def test_interrupt_before_the_first_iteration_says_there_is_nothing_to_resume(tmp_path):
+    directory = tmp_path / "early"
+    process = app("+experiment=paper", "sim.duration=2000", "progress=false", f"hydra.run.dir={directory}")
+    wait_for(directory / ".hydra" / "config.yaml")
+    time.sleep(1.0)  # inside the first iteration: 30 particles x 2e6 steps
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert "nothing to resume" in stderr and "checkpoint" not in stderr and "resume=true" not in stderr
+    assert not directory.exists()
+
+
+@pytest.mark.parametrize("override", ["sim.staircase=[[0,1],[5,2],[10,3]]", "sim.step_time=9"])
+def test_a_command_change_too_late_to_settle_is_refused(override):
+    with pytest.raises(ValueError, match="leaves .* s of the 10 s simulation to settle"):
+        Problem(fpid.compose("paper", [override, "sim.step_time=0"] if "staircase" in override else [override]))
+
+
+def test_the_console_table_never_prints_nan():
+    from fpid.report import comparison_table
+
+    metrics = pd.DataFrame({"controller": ["pid", "fuzzy_pid", "pso_fuzzy_pid"], "ITAE": [1.0, 1.0, 0.5],
+                            "Ts": [2.0, 2.0, 1.0], "OS": [0.0, 0.0, 0.0], "Eu": [1.0, 1.0, 1.0],
+                            "Sr": [0.0, 0.0, 0.0], "feasible": [True, True, True]})
+    assert "nan" not in comparison_table(metrics).lower()
+    assert "nan" not in comparison_table(metrics, condition="a staircase command").lower()
