@@ -6,6 +6,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from omegaconf import OmegaConf
 
 from analysis.common import (
     find_runs,
@@ -18,7 +19,8 @@ from analysis.common import (
 from fpid import store
 from fpid.figures import save
 from fpid.problem import METRIC_COLUMNS
-from fpid.report import PAPER
+from fpid.config import Settings
+from fpid.report import PAPER, paper_condition
 
 IGNORED_KEYS = ("seed", "resume", "workers", "progress", "debug")  # never change a result
 
@@ -34,15 +36,28 @@ def collect(sweep_dir) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
     for run, pairs in zip(runs, overrides):
         labels = {key: parse_value(pairs.get(key, "")) for key in swept}
         seed = parse_value(pairs.get("seed", "0"))
+        comparable = is_paper_condition(run)
         metrics = store.read_table(run / "metrics.parquet")
         for row in metrics.itertuples(index=False):
             for metric in METRIC_COLUMNS + ("J",):
                 long_rows.append({**labels, "run": run.name, "seed": seed, "controller": row.controller,
-                                  "metric": metric, "value": float(getattr(row, metric))})
+                                  "metric": metric, "value": float(getattr(row, metric)),
+                                  "paper_condition": comparable})
         history = store.read_table(run / "history.parquet")
         best = history.groupby("iteration").J.min().cummin()
         curves.append(pd.DataFrame({**labels, "run": run.name, "iteration": best.index, "best_J": best.to_numpy()}))
     return pd.DataFrame(long_rows), pd.concat(curves, ignore_index=True), swept
+
+
+def is_paper_condition(run: Path) -> bool:
+    """True when the run's config is the paper's condition (1 m step at t = 1 s, nominal plant); False without one."""
+    path = run / ".hydra" / "config.yaml"
+    if not path.is_file():
+        return False
+    try:
+        return paper_condition(Settings.parse(OmegaConf.load(path))) is None
+    except ValueError:
+        return False
 
 
 def summarise(long: pd.DataFrame, swept: list[str]) -> pd.DataFrame:
@@ -83,12 +98,14 @@ def convergence_band_figure(curves: pd.DataFrame):
     return figure
 
 
-def report(table: pd.DataFrame, swept: list[str], n_runs: int) -> str:
-    """report.md: mean ± std tables per swept setting, with the paper's values beside."""
+def report(table: pd.DataFrame, swept: list[str], n_runs: int, comparable: dict) -> str:
+    """report.md: mean ± std tables per swept setting; the paper's values beside groups of its own condition."""
     lines = [f"# Sweep aggregate ({n_runs} runs)", "",
-             "Mean ± std (ddof = 1) over runs; the paper's single run beside.", ""]
+             "Mean ± std (ddof = 1) over runs (a single run shows its value); the paper's single run beside "
+             "groups whose condition is the paper's (1 m step at t = 1 s, nominal plant, no disturbance).", ""]
     groups = table.groupby(swept, sort=False) if swept else [((), table)]
     for values, group in groups:
+        key = values if isinstance(values, tuple) else (values,)
         if swept:
             values = values if isinstance(values, tuple) else (values,)
             lines += [f"## {', '.join(f'{k} = {v}' for k, v in zip(swept, values))}", ""]
@@ -97,13 +114,14 @@ def report(table: pd.DataFrame, swept: list[str], n_runs: int) -> str:
             cells = {"controller": controller}
             for metric in METRIC_COLUMNS:
                 hit = group[(group.controller == controller) & (group.metric == metric)].iloc[0]
-                std = 0.0 if np.isnan(hit["std"]) else hit["std"]
-                cells[metric] = f"{hit['mean']:.4g} ± {std:.2g}"
+                spread = "" if hit["n"] < 2 else f" ± {hit['std']:.2g}"
+                cells[metric] = f"{hit['mean']:.4g}{spread}"
             cells["n"] = str(int(hit["n"]))
             rows.append(cells)
-        for controller, values_paper in PAPER.items():
-            rows.append({"controller": f"paper {controller}", **{m: f"{values_paper[m]:.4g}" for m in METRIC_COLUMNS},
-                         "n": "1"})
+        if comparable.get(key, False):
+            for controller, values_paper in PAPER.items():
+                rows.append({"controller": f"paper {controller}",
+                             **{m: f"{values_paper[m]:.4g}" for m in METRIC_COLUMNS}, "n": "1"})
         lines += [markdown_table(pd.DataFrame(rows)), ""]
     lines += ["![metrics across runs](metrics_across_runs.png)", "", "![convergence](convergence_band.png)", ""]
     return "\n".join(lines)
@@ -117,7 +135,12 @@ def aggregate(sweep_dir) -> pd.DataFrame:
     store.write_table(table, sweep_dir / "aggregate.parquet")
     save(strip_figure(long), sweep_dir / "metrics_across_runs.png")
     save(convergence_band_figure(curves), sweep_dir / "convergence_band.png")
-    write_text(report(table, swept, long.run.nunique()), sweep_dir / "report.md")
+    if swept:
+        flags = long.groupby(swept, sort=False).paper_condition.all().items()
+        comparable = {key if isinstance(key, tuple) else (key,): bool(flag) for key, flag in flags}
+    else:
+        comparable = {(): bool(long.paper_condition.all())}
+    write_text(report(table, swept, long.run.nunique(), comparable), sweep_dir / "report.md")
     return table
 
 

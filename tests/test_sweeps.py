@@ -38,6 +38,7 @@ def test_two_job_sweep_through_a_launcher(tmp_path, launcher):
     assert set(table.controller) == {"pid", "fuzzy_pid", "pso_fuzzy_pid"}
     assert (table.n == 2).all()
     assert (directory / "report.md").is_file() and (directory / "convergence_band.png").is_file()
+    assert "paper fuzzy_pid" in (directory / "report.md").read_text()  # the paper's own condition
 
 
 def fake_run(directory: Path, overrides: list[str], itae: float, ts: float):
@@ -71,6 +72,17 @@ def test_aggregate_on_synthetic_runs_with_known_means(tmp_path):
         assert (row["min"], row["max"], row["n"]) == (min(itaes), max(itaes), 3)
     ts = table[(table["sim.step"] == 2.0) & (table.controller == "pso_fuzzy_pid") & (table.metric == "Ts")].iloc[0]
     assert ts["mean"] == pytest.approx(21.0)
+    report = (tmp_path / "report.md").read_text()
+    assert "paper fuzzy_pid" not in report  # no config says these are the paper's condition
+
+
+def test_aggregate_shows_no_spread_for_one_run(tmp_path):
+    fake_run(tmp_path / "0", ["seed=0", "sim.step=2"], 0.5, 1.0)
+    fake_run(tmp_path / "1", ["seed=0", "sim.step=3"], 0.7, 1.0)
+    aggregate(tmp_path)
+    report = (tmp_path / "report.md").read_text()
+    tables = report.split("\n\n", 2)[2]  # below the heading and the explanation
+    assert "±" not in tables and "| 0.5 |" in tables
 
 
 def test_aggregate_names_a_missing_file(tmp_path):
