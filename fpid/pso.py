@@ -71,6 +71,7 @@ class SwarmState:
     personal_violation: np.ndarray
     iteration: int
     generator_state: dict
+    stalled: int = 0
 
 
 class Swarm:
@@ -164,7 +165,7 @@ class Swarm:
         """A copy of the swarm's state, for checkpoints."""
         return SwarmState(self.position.copy(), self.velocity.copy(), self.personal_best.copy(),
                           self.personal_fitness.copy(), self.personal_violation.copy(), self.iteration,
-                          self.generator.bit_generator.state)
+                          self.generator.bit_generator.state, self.stalled)
 
     def restore(self, state: SwarmState) -> None:
         """Continue from a state taken by state()."""
@@ -174,4 +175,5 @@ class Swarm:
         self.personal_fitness = state.personal_fitness.copy()
         self.personal_violation = state.personal_violation.copy()
         self.iteration = state.iteration
+        self.stalled = state.stalled
         self.generator.bit_generator.state = state.generator_state

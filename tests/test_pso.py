@@ -149,3 +149,26 @@ def test_a_stalled_swarm_restarts_all_but_its_best():
     np.testing.assert_array_equal(swarm.personal_best[1], kept)
     assert np.all(np.isinf(swarm.personal_fitness[[0, 2, 3]]))
     assert np.all(swarm.velocity[[0, 2, 3]] == 0.0)
+
+
+def test_a_restored_swarm_with_restarts_continues_bit_for_bit():
+    def swarm():
+        return Swarm(np.array([[-5.0, 5.0], [-5.0, 5.0]]), 6, 40, np.random.default_rng(2), restart_patience=3)
+
+    def step(one):
+        one.tell(np.round(np.sum(one.ask() ** 2, axis=1), 1), np.zeros(6))  # rounded: the swarm stalls often
+
+    first = swarm()
+    split = 0
+    while first.stalled == 0 or split < 3:  # interrupt part-way to a restart
+        step(first)
+        split += 1
+    straight = swarm()
+    for _ in range(split + 20):
+        step(straight)
+    second = swarm()
+    second.restore(first.state())
+    for _ in range(20):
+        step(second)
+    np.testing.assert_array_equal(second.position, straight.position)
+    np.testing.assert_array_equal(second.personal_best, straight.personal_best)
