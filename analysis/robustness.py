@@ -21,6 +21,7 @@ from analysis.fuzzy_layer import effort_split, tuned_plain_pid
 from fpid import store
 from fpid.config import PARAMETER_NAMES
 from fpid.figures import LABELS, save
+from fpid.plant import deviation_names
 from fpid.problem import METRIC_COLUMNS, Problem
 
 COLUMNS = ["scenario", "controller", "step", "parameter", "deviation", *METRIC_COLUMNS, "J", "feasible"]
@@ -42,16 +43,9 @@ def evaluate_condition(cfg, params: pd.DataFrame, labels: dict) -> list[dict]:
     return rows
 
 
-def deviation_names(cfg) -> list[str]:
-    """Plant deviations that change something: gain, and den_sK for each non-zero s^K coefficient below the leading one."""
-    den = [float(value) for value in cfg.plant.den]
-    order = len(den) - 1
-    return ["gain"] + [f"den_s{power}" for power in range(order - 1, -1, -1) if den[order - power] != 0.0]
-
-
 def check_grid(cfg, steps, parameters, deviations) -> None:
     """ValueError naming the first bad argument: an unknown or ineffective parameter, a deviation not a fraction."""
-    known = deviation_names(cfg)
+    known = deviation_names(cfg.plant.den)
     for parameter in parameters:
         if parameter not in known:
             raise ValueError(f"--parameters: {parameter!r} is not one of {', '.join(known)} "

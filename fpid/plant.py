@@ -39,21 +39,30 @@ def check_transfer_function(num, den, key: str = "plant") -> tuple[np.ndarray, n
     return num, den
 
 
+def deviation_names(den) -> list[str]:
+    """Deviations that change the plant: gain, and den_sK for each non-zero s^K coefficient below the leading one."""
+    den = np.asarray(den, dtype=float)
+    order = den.size - 1
+    return ["gain"] + [f"den_s{power}" for power in range(order - 1, -1, -1) if den[order - power] != 0.0]
+
+
 def deviate(num, den, deviation: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Scale the numerator by 1+gain and each den_sK coefficient by 1+den_sK (fractions)."""
     num = np.array(num, dtype=float)
     den = np.array(den, dtype=float)
     order = den.size - 1
+    known = deviation_names(den)
     for name, value in (deviation or {}).items():
         value = float(value)
         if not np.isfinite(value) or value <= -1.0:
             raise ValueError(f"plant.deviation.{name}: expected a finite fraction > -1, got {value}")
+        if name not in known:
+            raise ValueError(f"plant.deviation.{name}: unknown or without effect; expected one of {', '.join(known)} "
+                             "(gain and the plant's non-zero denominator coefficients)")
         if name == "gain":
             num = num * (1.0 + value)
-        elif name.startswith("den_s") and name[5:].isdigit() and int(name[5:]) < order:
-            den[order - int(name[5:])] *= 1.0 + value
         else:
-            raise ValueError(f"plant.deviation.{name}: unknown; expected gain or den_s0..den_s{order - 1}")
+            den[order - int(name[5:])] *= 1.0 + value
     return num, den
 
 

@@ -39,6 +39,7 @@ def test_deviation_scales_gain_and_denominator_coefficients():
 
 
 @pytest.mark.parametrize("deviation, key", [({"den_s4": 0.1}, "den_s4"), ({"mass": 0.1}, "mass"),
+                                            ({"den_s1": 0.1}, "den_s1"), ({"den_s0": 0.1}, "den_s0"),
                                              ({"gain": -1.5}, "gain")])
 def test_bad_deviation_names_its_key(deviation, key):
     with pytest.raises(ValueError, match=f"plant.deviation.{key}"):
