@@ -134,9 +134,10 @@ class SimSettings:
             time = number({"t": stage[0]}, "t", f"sim.staircase[{index}]", minimum=0.0)
             depth = number({"d": stage[1]}, "d", f"sim.staircase[{index}]")
             staircase.append((time, depth))
+        staircase.sort()
         if staircase and staircase[-1][1] == 0.0:
             raise ValueError("sim.staircase: the final depth must be non-zero")
-        last_change = max([time for time, _ in staircase], default=step_time)
+        last_change = staircase[-1][0] if staircase else step_time
         if duration - last_change < SETTLING_SHARE * duration:
             key = "sim.staircase" if staircase else "sim.step_time"
             raise ValueError(f"{key}: the last command change at {last_change:g} s leaves {duration - last_change:g} s "
@@ -150,7 +151,7 @@ class SimSettings:
             duration=duration,
             step=step,
             step_time=step_time,
-            staircase=tuple(sorted(staircase)),
+            staircase=tuple(staircase),
             disturbance_amplitude=number(disturbance, "amplitude", "sim.disturbance", minimum=0.0, default=0.0),
             disturbance_frequency=number(disturbance, "frequency", "sim.disturbance", minimum=0.0, default=0.0),
             noise_std=number(disturbance, "noise_std", "sim.disturbance", minimum=0.0, default=0.0),

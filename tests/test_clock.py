@@ -84,3 +84,9 @@ def test_the_paper_experiments_baseline_row_is_the_papers(problem):
     for name in ("ITAE", "Ts", "OS", "Eu"):
         assert base[name] == pytest.approx(paper[name], rel=0.05), name
     assert abs(base["Sr"] - paper["Sr"]) <= 0.0005
+
+
+def test_the_final_depth_is_the_latest_stage_not_the_last_written():
+    with pytest.raises(ValueError, match="final depth"):
+        problem("sim.staircase=[[5,0],[0,1]]")
+    assert problem("sim.staircase=[[5,2],[0,0]]").reference[-1] == 2.0
