@@ -232,9 +232,10 @@ def calibrate(out_dir: Path, seed: int = 0, generations: int = 40, population: i
     finals = tune_finalists(base, picks, seed, workers)
     best = finals.loc[finals.total_objective.idxmin()]
     profile = profiles(calibration, best)
-    store.write_table(calibration.table(), out_dir / "calibration.parquet")
+    table = calibration.table()
+    store.write_table(table, out_dir / "calibration.parquet")
     store.write_table(finals, out_dir / "finalists.parquet")
-    write_text(report(calibration.table(), finals, best, profile, seed), out_dir / "report.md")
+    write_text(report(table, finals, best, profile, seed), out_dir / "report.md")
     return best
 
 
