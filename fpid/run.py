@@ -94,13 +94,12 @@ def _discard_if_fresh(directory: Path, resume: bool) -> None:
         shutil.rmtree(directory, ignore_errors=True)
 
 
-def interrupt_message(directory: Path, resume: bool, name: str) -> str:
-    """What an interrupt leaves: how to resume from the checkpoint, or that there was nothing to keep."""
+def interrupt_message(directory: Path, name: str) -> str:
+    """What an interrupt leaves: how to resume from the checkpoint, or that there is nothing to resume."""
     checkpoint = directory / store.CHECKPOINT
     if checkpoint.is_file():
         return (f"interrupted ({name}); the last completed iteration is in {checkpoint}.\nfpid: continue with the "
                 f"same overrides plus hydra.run.dir={directory} resume=true")
-    _discard_if_fresh(directory, resume)
     return f"interrupted ({name}) before the first iteration completed: nothing to resume; start the run again"
 
 
@@ -124,7 +123,9 @@ def main(cfg: DictConfig) -> None:
         print(f"fpid: error: {error}; resume with hydra.run.dir={directory} resume=true", file=sys.stderr)
         sys.exit(1)
     except (Interrupted, KeyboardInterrupt) as error:
-        print(f"\nfpid: {interrupt_message(directory, resume, str(error) or 'SIGINT')}", file=sys.stderr)
+        print(f"\nfpid: {interrupt_message(directory, str(error) or 'SIGINT')}", file=sys.stderr)
+        if not (directory / store.CHECKPOINT).is_file():
+            _discard_if_fresh(directory, resume)
         sys.exit(130)
     finally:
         for sig, handler in previous.items():
