@@ -38,8 +38,8 @@ def effort_split(problem: Problem, theta) -> pd.DataFrame:
 
 def plain_pid_config(cfg):
     """cfg with ku pinned to 0 and ke, kec pinned: a three-parameter PSO with the same budget."""
-    pinned = {f"pso.bounds.{name}": [float(cfg.controller[name])] * 2 for name in ("ke", "kec")}
-    return variant(cfg, {**pinned, "pso.bounds.ku": [0.0, 0.0]})
+    pinned = {f"bounds.{name}": [float(cfg.controller[name])] * 2 for name in ("ke", "kec")}
+    return variant(cfg, {**pinned, "bounds.ku": [0.0, 0.0]})
 
 
 def tuned_plain_pid(cfg) -> tuple[np.ndarray, pd.Series]:

@@ -20,9 +20,9 @@ CHOICES = {  # choice -> alternatives to the paper experiment's value (conf/expe
     "controller.derivative_kick": ["false"],
     "controller.kec": ["0.35", "1.35"],
     "output scales": ["x0.5", "x2"],
-    "pso.bounds.kp0": ["[50,450]", "[50,1000]"],
-    "pso.selection": ["feasibility_first"],
-    "pso.topology": ["von_neumann"],
+    "bounds.kp0": ["[50,450]", "[50,1000]"],
+    "optimizer.constraints": ["feasibility_first"],
+    "optimizer.topology": ["von_neumann"],
 }
 DEFAULTS = "paper experiment"
 SCALE_KEYS = ("kp", "ki", "kd")

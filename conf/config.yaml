@@ -1,10 +1,11 @@
-# fpid: compose plant, controller, simulation, fitness and PSO; add an experiment with +experiment=NAME.
+# fpid: compose plant, controller, simulation, fitness, search bounds and optimizer; add an experiment with +experiment=NAME.
 defaults:
   - plant: auv_depth
   - controller: fuzzy_pid
   - sim: step
   - fitness: paper
-  - pso: paper
+  - bounds: paper
+  - optimizer: pso
   - _self_
 
 experiment_name: default
@@ -12,7 +13,7 @@ seed: 0          # every random choice (swarm, sensor noise) flows from this
 workers: 2       # processes evaluating the swarm
 resume: false    # continue from checkpoint.* in hydra.run.dir
 debug: false     # show tracebacks for configuration errors
-progress: true   # progress bar over PSO iterations
+progress: true   # progress bar over the optimizer's evaluations
 
 hydra:
   run:

@@ -8,11 +8,32 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from fpid.plant import check_transfer_function, deviate
-from fpid.pso import TOPOLOGIES
 
 PARAMETER_NAMES = ("kp0", "ki0", "kd0", "ke", "kec", "ku")
 SETTLING_SHARE = 0.2  # the final command must hold over at least this share of the simulation
 WEIGHT_NAMES = ("itae", "energy", "overshoot", "settling_time", "saturation")
+
+
+RENAMED = (  # old key (or prefix) -> where it lives now; an old override fails with this line
+    ("pso.bounds.", "bounds."),
+    ("pso.iterations", "optimizer.budget (closed-loop evaluations: swarm_size x (iterations + 1))"),
+    ("pso.selection", "optimizer.constraints"),
+    ("pso.", "optimizer."),
+    ("pso", "optimizer (optimizer=pso)"),
+)
+
+
+def renamed_key(overrides) -> str | None:
+    """A line naming the new key of the first override that uses an old one, or None."""
+    for text in overrides:
+        key = str(text).lstrip("+~").split("=", 1)[0]
+        for old, new in RENAMED:
+            if old.endswith(".") and key.startswith(old):
+                moved = new + key[len(old):] if new.endswith(".") else new
+                return f"{key}: moved to {moved}" + (" (with optimizer=pso)" if old == "pso." else "")
+            if key == old:
+                return f"{key}: moved to {new}"
+    return None
 
 
 def _plain(cfg) -> dict:
@@ -198,65 +219,44 @@ class FitnessSettings:
         )
 
 
-@dataclass(frozen=True)
-class PsoSettings:
-    """Swarm size, iterations, coefficients, velocity clamp (fraction of range), bounds, policies."""
+def parse_bounds(cfg: Mapping) -> np.ndarray:
+    """Search bounds (6, 2) of the six parameters from cfg['bounds']; ValueError naming bounds.NAME."""
+    section = _section(cfg, "bounds")
+    bounds = np.empty((len(PARAMETER_NAMES), 2))
+    for row, name in enumerate(PARAMETER_NAMES):
+        pair = section.get(name)
+        if not isinstance(pair, (list, tuple)) or len(pair) != 2:
+            raise ValueError(f"bounds.{name}: expected [lo, hi], got {pair!r}")
+        lo = number({"lo": pair[0]}, "lo", f"bounds.{name}")
+        hi = number({"hi": pair[1]}, "hi", f"bounds.{name}")
+        if lo > hi:
+            raise ValueError(f"bounds.{name}: lo = {lo:g} is above hi = {hi:g}")
+        bounds[row] = lo, hi
+    return bounds
 
-    swarm_size: int
-    iterations: int
-    inertia_start: float
-    inertia_end: float
-    c1: float
-    c2: float
-    velocity_clamp: float
-    bounds_policy: str
-    selection: str
-    include_baseline: bool
-    topology: str
-    restart_patience: int | None
-    bounds: np.ndarray = field(repr=False)
+
+@dataclass(frozen=True)
+class OptimizerSettings:
+    """Which optimizer, its budget (closed-loop evaluations), its constraint rule and its own options."""
+
+    name: str
+    budget: int
+    constraints: str
+    options: object
 
     @classmethod
-    def parse(cls, cfg: Mapping) -> "PsoSettings":
-        """Validated PSO settings from cfg['pso']."""
-        section = _section(cfg, "pso")
-        bounds_section = _section(section, "pso.bounds")
-        bounds = np.empty((len(PARAMETER_NAMES), 2))
-        for row, name in enumerate(PARAMETER_NAMES):
-            pair = bounds_section.get(name)
-            if not isinstance(pair, (list, tuple)) or len(pair) != 2:
-                raise ValueError(f"pso.bounds.{name}: expected [lo, hi], got {pair!r}")
-            lo = number({"lo": pair[0]}, "lo", f"pso.bounds.{name}")
-            hi = number({"hi": pair[1]}, "hi", f"pso.bounds.{name}")
-            if lo > hi:
-                raise ValueError(f"pso.bounds.{name}: lo = {lo:g} is above hi = {hi:g}")
-            bounds[row] = lo, hi
-        inertia = _section(section, "pso.inertia")
-        policy = section.get("bounds_policy", "clip")
-        if policy not in ("clip", "reflect"):
-            raise ValueError(f"pso.bounds_policy: expected clip or reflect, got {policy!r}")
-        topology = section.get("topology", "global")
-        if topology not in TOPOLOGIES:
-            raise ValueError(f"pso.topology: expected one of {', '.join(TOPOLOGIES)}, got {topology!r}")
-        selection = section.get("selection", "penalty")
-        if selection not in ("penalty", "feasibility_first"):
-            raise ValueError(f"pso.selection: expected penalty or feasibility_first, got {selection!r}")
-        return cls(
-            swarm_size=number(section, "swarm_size", "pso", minimum=1, integer=True),
-            iterations=number(section, "iterations", "pso", minimum=0, integer=True),
-            inertia_start=number(inertia, "start", "pso.inertia", minimum=0.0),
-            inertia_end=number(inertia, "end", "pso.inertia", minimum=0.0),
-            c1=number(section, "c1", "pso", minimum=0.0),
-            c2=number(section, "c2", "pso", minimum=0.0),
-            velocity_clamp=number(section, "velocity_clamp", "pso", above=0.0),
-            bounds_policy=policy,
-            selection=selection,
-            include_baseline=bool(section.get("include_baseline", True)),
-            topology=topology,
-            restart_patience=None if section.get("restart_patience") is None
-            else number(section, "restart_patience", "pso", minimum=1, integer=True),
-            bounds=bounds,
-        )
+    def parse(cls, cfg: Mapping) -> "OptimizerSettings":
+        """Validated optimizer settings from cfg['optimizer']."""
+        from fpid.optimizers.options import CONSTRAINT_RULES, FEASIBILITY_FIRST, PARSERS, _choice
+
+        section = _section(cfg, "optimizer")
+        name = _choice(section, "name", tuple(PARSERS), "pso")
+        constraints = _choice(section, "constraints", CONSTRAINT_RULES, "penalty")
+        if constraints == "feasibility_first" and name not in FEASIBILITY_FIRST:
+            raise ValueError(f"optimizer.constraints: {name} supports only penalty "
+                             f"(feasibility_first: {', '.join(FEASIBILITY_FIRST)})")
+        budget = number(section, "budget", "optimizer", minimum=1, integer=True)
+        return cls(name, budget, constraints, PARSERS[name](section))
 
 
 @dataclass(frozen=True)
@@ -267,9 +267,10 @@ class Settings:
     controller: ControllerSettings
     sim: SimSettings
     fitness: FitnessSettings
-    pso: PsoSettings
-    seed: int
-    workers: int
+    optimizer: OptimizerSettings
+    bounds: np.ndarray = field(repr=False)
+    seed: int = 0
+    workers: int = 1
 
     @classmethod
     def parse(cls, cfg) -> "Settings":
@@ -282,7 +283,8 @@ class Settings:
             controller=ControllerSettings.parse(cfg),
             sim=SimSettings.parse(cfg),
             fitness=FitnessSettings.parse(cfg),
-            pso=PsoSettings.parse(cfg),
+            optimizer=OptimizerSettings.parse(cfg),
+            bounds=parse_bounds(cfg),
             seed=number(cfg, "seed", "", minimum=0, integer=True, default=0),
             workers=number(cfg, "workers", "", minimum=1, integer=True, default=1),
         )

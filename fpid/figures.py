@@ -39,11 +39,12 @@ def traces_figure(traces: dict[str, pd.DataFrame], column: str, ylabel: str, tit
 
 
 def convergence_figure(history: pd.DataFrame):
-    """Best J after each PSO iteration."""
-    best = history.groupby("iteration").J.min().cummin()
+    """Best J so far against closed-loop evaluations."""
+    best = history.J.cummin().to_numpy()
     figure, axis = plt.subplots(figsize=(7, 4))
-    axis.plot(best.index, best.to_numpy(), marker=".", lw=1.2)
-    axis.set(xlabel="iteration", ylabel="best J", title="PSO convergence")
+    axis.plot(np.arange(1, best.size + 1), best, lw=1.2)
+    name = str(history.optimizer.iloc[0]) if "optimizer" in history else "optimizer"
+    axis.set(xlabel="closed-loop evaluations", ylabel="best J (eq. 7, dimensionless)", title=f"Convergence ({name})")
     axis.grid(alpha=0.3)
     return figure
 

@@ -39,7 +39,7 @@ class Problem:
         self.disturbance = signals.disturbance(s.sim)
         self.noise = signals.noise(s.sim, noise_generator)
         self.baseline = s.controller.baseline.copy()
-        self.bounds = s.pso.bounds.copy()
+        self.bounds = s.bounds.copy()
         self._evaluator = None
         base = self.raw_metrics(self.baseline)[0]
         if base[5]:
@@ -64,7 +64,7 @@ class Problem:
         return self._run(check_theta(X), np.zeros((0, 0, len(TRACE_FIELDS))))
 
     def score(self, raw: np.ndarray) -> pd.DataFrame:
-        """Eq. 7 fitness J, constraint violation and feasibility for raw metrics (n, 6)."""
+        """Eq. 7 fitness J, its unpenalised objective, constraint violation and feasibility for raw metrics (n, 6)."""
         f = self.settings.fitness
         w = f.weights
         base = self.baseline_metrics
@@ -74,21 +74,23 @@ class Problem:
         if f.saturation_tolerance is not None:
             violation += np.maximum(0.0, saturation - base["Sr"] - f.saturation_tolerance)
         violation[violation < FEASIBILITY_EPSILON] = 0.0
-        fitness = (
+        objective = (
             w["itae"] * itae / base["ITAE"]
             + w["energy"] * energy / base["Eu"]
             + w["overshoot"] * np.maximum(0.0, overshoot - f.overshoot_tolerance)
             + w["settling_time"] * settling / settling_scale
             + w["saturation"] * saturation
-            + f.penalty * violation
         )
+        fitness = objective + f.penalty * violation
         diverged = diverged > 0
         fitness = np.where(diverged, f.divergence_penalty, np.minimum(fitness, f.divergence_penalty))
+        objective = np.where(diverged, f.divergence_penalty, np.minimum(objective, f.divergence_penalty))
         violation = np.where(diverged, f.divergence_penalty, violation)
         frame = pd.DataFrame(raw[:, :5], columns=list(METRIC_COLUMNS))
         frame["J"] = fitness
         frame["violation"] = violation
         frame["feasible"] = violation == 0.0
+        frame["objective"] = objective
         return frame
 
     def evaluate(self, X, workers: int | None = None) -> pd.DataFrame:

@@ -13,7 +13,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from fpid import store
-from fpid.config import Settings
+from fpid.config import Settings, renamed_key
 from fpid.evaluate import Evaluator, WorkerError
 from fpid.problem import Problem
 from fpid.report import comparison_table, paper_condition
@@ -31,13 +31,13 @@ def controllers(problem: Problem, tuned: np.ndarray) -> dict[str, np.ndarray]:
     return {"pid": pid, "fuzzy_pid": problem.baseline.copy(), "pso_fuzzy_pid": np.asarray(tuned, dtype=float)}
 
 
-def progress_bar(total: int, enabled: bool):
-    """A tqdm bar over PSO iterations (or None)."""
+def progress_bar(total: int, name: str, enabled: bool):
+    """A tqdm bar over the optimizer's closed-loop evaluations (or None)."""
     if not enabled:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, desc="PSO", unit="it", file=sys.stderr, dynamic_ncols=True)
+    return tqdm(total=total, desc=name, unit="eval", file=sys.stderr, dynamic_ncols=True)
 
 
 def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
@@ -47,20 +47,18 @@ def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     directory = Path(directory)
     problem = Problem(cfg)
     resume = bool(cfg.get("resume", False))
-    checkpoint = directory / store.CHECKPOINT
-    iterations = problem.settings.pso.iterations
-    bar = progress_bar(iterations + 1, bool(cfg.get("progress", True)))
+    optimizer = problem.settings.optimizer
+    bar = progress_bar(optimizer.budget, optimizer.name, bool(cfg.get("progress", True)))
 
-    def report(iteration, swarm):
+    def report(evaluations, best):
         if bar is not None:
-            bar.n = iteration + 1
-            feasible = swarm.personal_violation[swarm.best_index] == 0
-            bar.set_postfix(best_J=f"{swarm.best_fitness:.4f}", feasible=bool(feasible))
+            bar.n = evaluations
+            bar.set_postfix(best_J=f"{best.J:.4f}", feasible=bool(best.feasible))
 
     with Evaluator(problem, problem.settings.workers) as evaluator:
         try:
-            result = tune(cfg, problem=problem, evaluator=evaluator, checkpoint=checkpoint, resume=resume,
-                          on_iteration=report)
+            result = tune(cfg, problem=problem, evaluator=evaluator, checkpoint=directory, resume=resume,
+                          on_batch=report)
         finally:
             if bar is not None:
                 bar.close()
@@ -73,6 +71,7 @@ def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     params.insert(0, "controller", names)
     traces = {name: problem.simulate(parameters[name]) for name in names}
     store.write_table(result.history, directory / "history.parquet")
+    store.write_table(result.timing, directory / "timing.parquet")
     store.write_traces(traces, directory / "traces.mcap")
     figures.write_figures(directory, traces, result.history)
     store.write_table(params, directory / "params.parquet")
@@ -98,9 +97,9 @@ def interrupt_message(directory: Path, name: str) -> str:
     """What an interrupt leaves: how to resume from the checkpoint, or that there is nothing to resume."""
     checkpoint = directory / store.CHECKPOINT
     if checkpoint.is_file():
-        return (f"interrupted ({name}); the last completed iteration is in {checkpoint}.\nfpid: continue with the "
+        return (f"interrupted ({name}); the last completed batch is in {checkpoint}.\nfpid: continue with the "
                 f"same overrides plus hydra.run.dir={directory} resume=true")
-    return f"interrupted ({name}) before the first iteration completed: nothing to resume; start the run again"
+    return f"interrupted ({name}) before the first batch completed: nothing to resume; start the run again"
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
@@ -133,4 +132,8 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    moved = renamed_key(sys.argv[1:])
+    if moved:
+        print(f"fpid: error: {moved}", file=sys.stderr)
+        sys.exit(2)
     main()

@@ -2,7 +2,6 @@
 
 import json
 import os
-import pickle
 import tempfile
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -15,7 +14,9 @@ from mcap.writer import Writer
 from fpid.kernel import TRACE_FIELDS
 
 TABLES = ("metrics", "params", "history")
-CHECKPOINT = "checkpoint.pkl"
+CHECKPOINT = "checkpoint.json"  # digest and size of the checkpoint; its batches are in CHECKPOINT_TABLE
+CHECKPOINT_TABLE = "checkpoint.parquet"
+OLD_CHECKPOINT = "checkpoint.pkl"
 STATE_SCHEMA = {
     "title": "fpid.ControllerState",
     "description": "One control step: t (s), r, z, e (m), ec (m/s), u (rudder units), kp, ki, kd.",
@@ -99,22 +100,37 @@ def read_traces(path: Path) -> dict[str, pd.DataFrame]:
     return {name: pd.DataFrame(values, columns=list(TRACE_FIELDS)) for name, values in rows.items()}
 
 
-def write_checkpoint(state: dict, path: Path) -> None:
-    """Pickle a tuning checkpoint atomically."""
-    with atomic_path(path) as temporary, open(temporary, "wb") as stream:
-        pickle.dump(state, stream, protocol=pickle.HIGHEST_PROTOCOL)
+def write_checkpoint(frames: list[pd.DataFrame], digest: str, directory: Path) -> None:
+    """The history so far (checkpoint.parquet) and what it holds (checkpoint.json), each written atomically."""
+    directory = Path(directory)
+    table = pd.concat(frames, ignore_index=True)
+    write_table(table, directory / CHECKPOINT_TABLE)
+    note = {"digest": digest, "batches": len(frames), "evaluations": len(table)}
+    with atomic_path(directory / CHECKPOINT) as temporary:
+        Path(temporary).write_text(json.dumps(note))
 
 
-def read_checkpoint(path: Path) -> dict:
-    """A checkpoint written by write_checkpoint; RunFileError when missing or damaged."""
-    path = Path(path)
+def read_checkpoint(directory: Path, digest: str | None = None) -> list[pd.DataFrame]:
+    """The recorded batches of a checkpoint; RunFileError when missing, damaged, old (pickle) or of other settings."""
+    directory = Path(directory)
+    path = directory / CHECKPOINT
     if not path.is_file():
+        if (directory / OLD_CHECKPOINT).is_file():
+            raise RunFileError(f"{directory / OLD_CHECKPOINT}: a pickle checkpoint of an older fpid; it is never read "
+                               "(a pickle can run code), so start the run again")
         raise RunFileError(f"{path}: missing (nothing to resume)")
     try:
-        with open(path, "rb") as stream:
-            return pickle.load(stream)
-    except Exception as error:
+        note = json.loads(path.read_text())
+        evaluations = int(note["evaluations"])
+    except (ValueError, KeyError, TypeError) as error:
         raise RunFileError(f"{path}: unreadable checkpoint ({error.__class__.__name__})") from None
+    if digest is not None and note.get("digest") != digest:
+        raise ValueError(f"resume: {path} was written with other settings; repeat the interrupted run's overrides "
+                         "exactly")
+    table = read_table(directory / CHECKPOINT_TABLE).iloc[:evaluations]  # the table may be one batch ahead
+    if len(table) < evaluations:
+        raise RunFileError(f"{directory / CHECKPOINT_TABLE}: holds {len(table)} of {evaluations} evaluations")
+    return [frame for _, frame in table.groupby("iteration", sort=True)]
 
 
 @dataclass

@@ -1,7 +1,8 @@
-"""tune(cfg): constrained PSO over the six parameters with checkpoints after every iteration."""
+"""tune(cfg): one ask -> evaluate -> score -> tell loop for every optimizer, checkpointed after every batch."""
 
 import hashlib
 import json
+import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -10,29 +11,33 @@ import numpy as np
 import pandas as pd
 
 from fpid import signals, store
+from fpid.config import PARAMETER_NAMES
 from fpid.evaluate import Evaluator
+from fpid.optimizers import make_optimizer
 from fpid.problem import Problem
-from fpid.pso import Swarm
 
 
 @dataclass
 class TuneResult:
-    """Best parameters (6,), their J, and every evaluated particle (history DataFrame)."""
+    """Best parameters (6,), their J, every evaluation (history) and the time of each batch (timing)."""
 
     best_theta: np.ndarray
     best_J: float
     history: pd.DataFrame
+    timing: pd.DataFrame
 
     def to_pandas(self) -> pd.DataFrame:
         """The history DataFrame."""
         return self.history
 
 
-def history_rows(problem: Problem, iteration: int, X: np.ndarray, scored: pd.DataFrame) -> pd.DataFrame:
-    """History rows of one iteration: iteration, particle, six parameters, metrics, J, feasible."""
+def history_rows(problem: Problem, batch: int, first: int, X: np.ndarray, scored: pd.DataFrame) -> pd.DataFrame:
+    """History rows of one batch: optimizer, iteration (batch), particle, evaluation, six parameters, scores."""
     frame = pd.DataFrame(X, columns=list(problem.names))
+    frame.insert(0, "evaluation", np.arange(first, first + X.shape[0]))
     frame.insert(0, "particle", np.arange(X.shape[0]))
-    frame.insert(0, "iteration", iteration)
+    frame.insert(0, "iteration", batch)
+    frame.insert(0, "optimizer", problem.settings.optimizer.name)
     return pd.concat([frame, scored.reset_index(drop=True)], axis=1)
 
 
@@ -44,45 +49,86 @@ def settings_digest(problem: Problem) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def make_swarm(problem: Problem) -> Swarm:
-    """A swarm from the problem's PSO settings, seeded from its seed."""
-    p = problem.settings.pso
-    generator, _ = signals.random_streams(problem.settings.seed)
-    return Swarm(problem.bounds, p.swarm_size, p.iterations, generator, inertia=(p.inertia_start, p.inertia_end),
-                 c1=p.c1, c2=p.c2, velocity_clamp=p.velocity_clamp, bounds_policy=p.bounds_policy,
-                 selection=p.selection, start=problem.baseline if p.include_baseline else None,
-                 topology=p.topology, restart_patience=p.restart_patience)
+def best_row(history: pd.DataFrame, constraints: str) -> int:
+    """Index of the best evaluation: lowest J, or feasibility first (lowest violation, then J); earliest on ties."""
+    if constraints == "penalty":
+        return int(np.argmin(history.J.to_numpy()))
+    return int(np.lexsort((history.evaluation.to_numpy(), history.J.to_numpy(), history.violation.to_numpy()))[0])
+
+
+def tell(optimizer, scored: pd.DataFrame) -> None:
+    """Give one scored batch to the optimizer."""
+    optimizer.tell(scored.J.to_numpy(), scored.violation.to_numpy(), scored.objective.to_numpy())
+
+
+def replay(optimizer, frames: list[pd.DataFrame], name: str) -> None:
+    """Re-ask and re-tell the recorded batches, evaluating nothing; ValueError if an ask differs from the record."""
+    if not optimizer.replayable:
+        return  # a shared Optuna storage holds the study itself
+    for frame in frames:
+        asked = optimizer.ask()
+        if not np.array_equal(asked[: len(frame)], frame[list(PARAMETER_NAMES)].to_numpy()):
+            raise ValueError(f"resume: replaying {name} did not reproduce batch {int(frame.iteration.iloc[0])} of the "
+                             "checkpoint, so it cannot continue bit for bit; start the run again")
+        if len(frame) == len(asked):
+            tell(optimizer, frame)
+
+
+def incumbent(best: pd.DataFrame | None, frame: pd.DataFrame, constraints: str) -> pd.DataFrame:
+    """The best evaluation so far (one row) after one more batch."""
+    candidates = frame if best is None else pd.concat([best, frame], ignore_index=True)
+    return candidates.iloc[[best_row(candidates, constraints)]]
 
 
 def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = None,
          checkpoint: Path | None = None, resume: bool = False,
-         on_iteration: Callable[[int, Swarm], None] | None = None) -> TuneResult:
-    """Run the PSO of cfg; with `checkpoint`, save after each iteration and optionally resume from it."""
+         on_batch: Callable[[int, pd.Series], None] | None = None) -> TuneResult:
+    """Run the optimizer of cfg for its budget; with `checkpoint` (a run dir), save after each batch and resume.
+
+    on_batch(evaluations so far, best row so far) is called after every batch.
+    """
     problem = problem or Problem(cfg)
-    swarm = make_swarm(problem)
-    frames: list[pd.DataFrame] = []
+    settings = problem.settings.optimizer
+    generator, _ = signals.random_streams(problem.settings.seed)
+    optimizer = make_optimizer(problem, generator)
     digest = settings_digest(problem)
+    frames: list[pd.DataFrame] = []
     if resume:
-        saved = store.read_checkpoint(checkpoint)
-        if saved.get("digest") != digest:
-            raise ValueError(f"resume: {checkpoint} was written with other settings; "
-                             "repeat the interrupted run's overrides exactly")
-        swarm.restore(saved["swarm"])
-        frames = list(saved["frames"])
+        frames = store.read_checkpoint(checkpoint, digest)
+        replay(optimizer, frames, settings.name)
+    evaluations = sum(len(frame) for frame in frames)
+    best = None
+    for frame in frames:
+        best = incumbent(best, frame, settings.constraints)
+    timing: list[dict] = []
     own_evaluator = evaluator is None
     evaluator = evaluator or Evaluator(problem, problem.settings.workers)
     try:
-        while swarm.iteration <= problem.settings.pso.iterations:
-            X = swarm.ask()
+        while evaluations < settings.budget:
+            started = time.perf_counter()
+            asked = optimizer.ask()
+            if len(asked) == 0:
+                break  # the optimizer stopped by itself (e.g. CMA-ES without restarts left)
+            X = asked[: settings.budget - evaluations]
+            asking = time.perf_counter() - started
             scored = problem.score(evaluator(X))
-            frames.append(history_rows(problem, swarm.iteration, X, scored))
-            swarm.tell(scored["J"].to_numpy(), scored["violation"].to_numpy())
+            evaluating = time.perf_counter() - started - asking
+            frame = history_rows(problem, len(frames), evaluations, X, scored)
+            frames.append(frame)
+            evaluations += len(X)
+            started = time.perf_counter()
+            if len(X) == len(asked):  # a batch cut by the budget ends the run untold
+                tell(optimizer, frame)
+            timing.append({"iteration": len(frames) - 1, "evaluations": len(X), "evaluate_s": evaluating,
+                           "ask_tell_s": asking + time.perf_counter() - started})
             if checkpoint is not None:
-                store.write_checkpoint({"swarm": swarm.state(), "frames": frames, "digest": digest}, checkpoint)
-            if on_iteration is not None:
-                on_iteration(swarm.iteration - 1, swarm)
+                store.write_checkpoint(frames, digest, checkpoint)
+            best = incumbent(best, frame, settings.constraints)
+            if on_batch is not None:
+                on_batch(evaluations, best.iloc[0])
     finally:
         if own_evaluator:
             evaluator.close()
     history = pd.concat(frames, ignore_index=True)
-    return TuneResult(swarm.best_position, swarm.best_fitness, history)
+    theta = best[list(PARAMETER_NAMES)].to_numpy(dtype=float)[0]
+    return TuneResult(theta, float(best.J.iloc[0]), history, pd.DataFrame(timing))

@@ -12,7 +12,7 @@ from mcap.reader import make_reader
 from fpid import store
 
 ROOT = Path(__file__).resolve().parents[1]
-SMALL = ["pso.iterations=3", "pso.swarm_size=6", "progress=false"]
+SMALL = ["optimizer.budget=24", "optimizer.swarm_size=6", "progress=false"]
 
 
 def run_app(*overrides, check=True):

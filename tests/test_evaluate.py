@@ -25,7 +25,7 @@ def test_problem_evaluate_with_workers(problem):
 def test_same_seed_same_tuned_parameters_for_one_and_two_workers():
     results = []
     for workers in (1, 2):
-        cfg = fpid.compose("paper", [f"workers={workers}", "pso.iterations=4", "pso.swarm_size=10", "seed=3"])
+        cfg = fpid.compose("paper", [f"workers={workers}", "optimizer.budget=50", "optimizer.swarm_size=10", "seed=3"])
         results.append(fpid.tune(cfg))
     np.testing.assert_array_equal(results[0].best_theta, results[1].best_theta)
     assert results[0].best_J == results[1].best_J

@@ -25,10 +25,10 @@ BAD = [
     ("sim.dt=-1", "sim.dt"), ("sim.dt=nan", "sim.dt"), ("sim.dt=abc", "sim.dt"),
     ("sim.duration=0", "sim.duration"), ("sim.duration=0.0001", "sim.duration"),
     ("sim.step=0", "sim.step"), ("sim.step=inf", "sim.step"),
-    ("pso.swarm_size=0", "pso.swarm_size"), ("pso.iterations=-1", "pso.iterations"), ("workers=0", "workers"),
+    ("optimizer.swarm_size=0", "optimizer.swarm_size"), ("optimizer.budget=0", "optimizer.budget"), ("workers=0", "workers"),
     ("controller.u_max=0", "controller.u_max"), ("controller.u_max=-5", "controller.u_max"),
-    ("pso.bounds.kp0=[600,50]", "pso.bounds.kp0"), ("pso.bounds.ke=[0,inf]", "pso.bounds.ke"),
-    ("pso.bounds.ku=[nan,1]", "pso.bounds.ku"),
+    ("bounds.kp0=[600,50]", "bounds.kp0"), ("bounds.ke=[0,inf]", "bounds.ke"),
+    ("bounds.ku=[nan,1]", "bounds.ku"),
     ("plant.den=[0,0]", "plant.den"), ("plant.den=[]", "plant.den"), ("plant.num=[1,2,3,4,5]", "plant.num"),
     ("fitness.weights.itae=-1", "fitness.weights.itae"), ("fitness.weights.saturation=-0.1",
                                                           "fitness.weights.saturation"),
@@ -71,11 +71,11 @@ def test_resume_without_a_checkpoint_is_a_clear_error_and_keeps_the_dir(tmp_path
     (directory / "notes.txt").write_text("mine")
     process = app("+experiment=paper", "resume=true", "progress=false", f"hydra.run.dir={directory}")
     _, stderr = process.communicate(timeout=120)
-    assert process.returncode == 2 and "checkpoint.pkl: missing" in stderr
+    assert process.returncode == 2 and "checkpoint.json: missing" in stderr
     assert (directory / "notes.txt").read_text() == "mine"
 
 
-LONG = ["+experiment=paper", "pso.iterations=200", "pso.swarm_size=30", "progress=false", "seed=5"]
+LONG = ["+experiment=paper", "optimizer.budget=6030", "optimizer.swarm_size=30", "progress=false", "seed=5"]
 
 
 def wait_for(path: Path, timeout: float = 60.0) -> None:
@@ -99,8 +99,8 @@ def test_interrupt_then_resume_equals_an_uninterrupted_run(tmp_path, signum):
     assert "resume=true" in stderr
     assert not (directory / "params.parquet").exists()
     assert not list(directory.rglob("*.tmp"))
-    saved = store.read_checkpoint(directory / store.CHECKPOINT)
-    assert 0 < saved["swarm"].iteration <= 200
+    saved = store.read_checkpoint(directory)
+    assert 0 < len(saved) <= 201 and all(len(batch) == 30 for batch in saved)
     if signum != signal.SIGINT:
         return
     resumed = app(*LONG, f"hydra.run.dir={directory}", "resume=true")
@@ -116,10 +116,10 @@ def test_interrupt_then_resume_equals_an_uninterrupted_run(tmp_path, signum):
 
 def test_resume_refuses_other_settings(tmp_path):
     directory = tmp_path / "run"
-    process = app("+experiment=paper", "pso.iterations=2", "pso.swarm_size=4", "progress=false",
+    process = app("+experiment=paper", "optimizer.budget=12", "optimizer.swarm_size=4", "progress=false",
                   f"hydra.run.dir={directory}")
     assert process.wait(timeout=120) == 0
-    process = app("+experiment=paper", "pso.iterations=2", "pso.swarm_size=4", "progress=false", "seed=9",
+    process = app("+experiment=paper", "optimizer.budget=12", "optimizer.swarm_size=4", "progress=false", "seed=9",
                   "resume=true", f"hydra.run.dir={directory}")
     _, stderr = process.communicate(timeout=120)
     assert process.returncode == 2 and "other settings" in stderr
@@ -159,7 +159,7 @@ def test_a_worker_dying_twice_is_a_clear_error_not_a_hang(paper_cfg):
 @pytest.fixture(scope="module")
 def finished_run(tmp_path_factory):
     directory = tmp_path_factory.mktemp("damage") / "run"
-    process = app("+experiment=paper", "pso.iterations=2", "pso.swarm_size=4", "progress=false",
+    process = app("+experiment=paper", "optimizer.budget=12", "optimizer.swarm_size=4", "progress=false",
                   f"hydra.run.dir={directory}")
     assert process.wait(timeout=120) == 0
     return directory
@@ -199,11 +199,11 @@ def test_evaluate_never_returns_nan(quick_problem, X):
 
 def test_a_bad_value_in_any_sweep_job_stops_the_sweep_before_it_starts(tmp_path):
     directory = tmp_path / "sweep"
-    process = app("-m", "+experiment=paper", "seed=0,1", "pso.bounds.kd0=[5,100],[100,5]", "progress=false",
+    process = app("-m", "+experiment=paper", "seed=0,1", "bounds.kd0=[5,100],[100,5]", "progress=false",
                   f"hydra.sweep.dir={directory}")
     _, stderr = process.communicate(timeout=120)
     assert process.returncode == 2
-    assert "sweep job 1" in stderr and "pso.bounds.kd0" in stderr
+    assert "sweep job 1" in stderr and "bounds.kd0" in stderr
     assert not directory.exists()
 
 

@@ -15,7 +15,7 @@ from analysis.robustness import robustness
 from fpid import store
 
 ROOT = Path(__file__).resolve().parents[1]
-SMALL = ["pso.iterations=2", "pso.swarm_size=4", "progress=false"]
+SMALL = ["optimizer.budget=12", "optimizer.swarm_size=4", "progress=false"]
 
 
 def sweep(launcher: str, directory: Path, *overrides):

@@ -1,0 +1,118 @@
+"""Every optimizer through the one tuning loop: budget, history, best, bit-exact resume, shared Optuna storage."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import optuna
+import pandas as pd
+import pytest
+
+import fpid
+from fpid import store
+from fpid.tuning import tune
+
+ROOT = Path(__file__).resolve().parents[1]
+NAMES = ["pso", "de", "ga", "cmaes", "tpe", "random"]
+SIZES = {"pso": "swarm_size", "de": "pop_size", "ga": "pop_size", "tpe": "batch_size", "random": "batch_size",
+         "cmaes": "popsize"}
+
+
+def config(name: str, budget: int = 50, *extra):
+    """A short paper problem tuned by optimizer `name` in batches of 8."""
+    return fpid.compose("paper", [f"optimizer={name}", f"optimizer.budget={budget}", f"optimizer.{SIZES[name]}=8",
+                                  "sim.duration=2", "workers=1", "seed=4", *extra])
+
+
+class Stop(Exception):
+    """Raised by a progress callback to interrupt a run."""
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_each_optimizer_spends_exactly_its_budget_and_reports_its_best(name):
+    result = tune(config(name))
+    history = result.history
+    assert len(history) == 50 and history.evaluation.tolist() == list(range(50))
+    assert (history.optimizer == name).all()
+    assert result.best_J == history.J.min()
+    np.testing.assert_array_equal(result.best_theta, history.loc[history.J.idxmin(), list(fpid.Problem.names)])
+    lower, upper = fpid.Problem(config(name)).bounds.T
+    X = history[list(fpid.Problem.names)].to_numpy()
+    assert np.all((X >= lower) & (X <= upper))
+    assert {"iteration", "evaluate_s", "ask_tell_s"} <= set(result.timing.columns)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_same_seed_gives_the_same_history(name):
+    first, second = tune(config(name, 24)), tune(config(name, 24))
+    pd.testing.assert_frame_equal(first.history, second.history)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_an_interrupted_run_resumes_bit_for_bit(tmp_path, name):
+    cfg = config(name)
+    straight = tune(cfg)
+
+    def stop_after_three(evaluations, best):
+        if evaluations >= 24:
+            raise Stop
+
+    with pytest.raises(Stop):
+        tune(cfg, checkpoint=tmp_path, on_batch=stop_after_three)
+    saved = sum(len(batch) for batch in store.read_checkpoint(tmp_path))
+    assert 24 <= saved < 50
+    resumed = tune(cfg, checkpoint=tmp_path, resume=True)
+    pd.testing.assert_frame_equal(resumed.history, straight.history)
+    np.testing.assert_array_equal(resumed.best_theta, straight.best_theta)
+
+
+def test_feasibility_first_keeps_a_feasible_best():
+    result = tune(config("de", 50, "optimizer.constraints=feasibility_first"))
+    if result.history.feasible.any():
+        best = result.history.loc[result.history.J == result.best_J].iloc[0]
+        assert best.feasible
+
+
+def test_cmaes_refuses_feasibility_first():
+    with pytest.raises(ValueError, match="optimizer.constraints: cmaes supports only penalty"):
+        fpid.Problem(config("cmaes", 50, "optimizer.constraints=feasibility_first"))
+
+
+def test_an_old_pickle_checkpoint_is_refused(tmp_path):
+    (tmp_path / "checkpoint.pkl").write_bytes(b"\x80\x04K\x01.")
+    with pytest.raises(store.RunFileError, match="never read"):
+        store.read_checkpoint(tmp_path)
+
+
+@pytest.mark.parametrize("old, new", [("pso.swarm_size=40", "optimizer.swarm_size"), ("pso.bounds.kp0=[1,2]", "bounds.kp0"),
+                                      ("pso.iterations=9", "optimizer.budget"), ("pso.selection=penalty",
+                                                                                 "optimizer.constraints")])
+def test_an_old_key_names_the_new_one(old, new):
+    with pytest.raises(ValueError, match=f"moved to {new}"):
+        fpid.compose("paper", [old])
+    result = subprocess.run([sys.executable, "-m", "fpid.run", "+experiment=paper", old], cwd=ROOT,
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and result.stderr.strip() == f"fpid: error: {old.split('=')[0]}: " \
+        + result.stderr.split(": ", 3)[3].strip() and new in result.stderr
+
+
+def test_two_processes_share_one_sqlite_study(tmp_path):
+    url = f"sqlite:///{tmp_path / 'study.db'}"
+    command = [sys.executable, "-m", "fpid.run", "+experiment=paper", "optimizer=tpe", "optimizer.budget=40",
+               "optimizer.batch_size=8", f"optimizer.storage={url}", "optimizer.study_name=shared", "sim.duration=2",
+               "workers=1", "progress=false"]
+    jobs = [subprocess.Popen([*command, f"seed={seed}", f"hydra.run.dir={tmp_path / str(seed)}"], cwd=ROOT,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) for seed in (0, 1)]
+    for job in jobs:
+        _, stderr = job.communicate(timeout=300)
+        assert job.returncode == 0, stderr[-2000:]
+    study = optuna.load_study(study_name="shared", storage=url)
+    complete = [trial for trial in study.trials if trial.state == optuna.trial.TrialState.COMPLETE]
+    assert len(complete) == 80
+    for seed in (0, 1):
+        history = pd.read_parquet(tmp_path / str(seed) / "history.parquet")
+        assert len(history) == 40
+    values = sorted(trial.value for trial in complete)
+    both = pd.concat([pd.read_parquet(tmp_path / str(seed) / "history.parquet") for seed in (0, 1)])
+    np.testing.assert_allclose(sorted(both.J), values)  # every trial of the study is one process's evaluation
