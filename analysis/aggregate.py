@@ -22,7 +22,7 @@ from fpid.problem import METRIC_COLUMNS
 from fpid.config import Settings
 from fpid.report import PAPER, paper_condition
 
-IGNORED_KEYS = ("seed", "resume", "workers", "progress", "debug")  # never change a result
+IGNORED_KEYS = ("seed", "resume", "workers", "progress", "debug", "figures", "traces")  # never change a result
 
 
 def collect(sweep_dir) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:

@@ -14,6 +14,8 @@ workers: 2       # processes evaluating the swarm
 resume: false    # continue from checkpoint.* in hydra.run.dir
 debug: false     # show tracebacks for configuration errors
 progress: true   # progress bar over the optimizer's evaluations
+figures: true    # figures/*.png (false for large sweeps)
+traces: true     # traces.mcap (false for large sweeps)
 
 hydra:
   run:

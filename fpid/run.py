@@ -42,8 +42,6 @@ def progress_bar(total: int, name: str, enabled: bool):
 
 def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     """Tune and compare the three controllers, write every run file into directory; metrics back."""
-    from fpid import figures  # matplotlib: only once a run gets this far
-
     directory = Path(directory)
     problem = Problem(cfg)
     resume = bool(cfg.get("resume", False))
@@ -69,11 +67,16 @@ def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     metrics.insert(0, "controller", names)
     params = pd.DataFrame(X, columns=list(problem.names))
     params.insert(0, "controller", names)
-    traces = {name: problem.simulate(parameters[name]) for name in names}
     store.write_table(result.history, directory / "history.parquet")
     store.write_table(result.timing, directory / "timing.parquet")
-    store.write_traces(traces, directory / "traces.mcap")
-    figures.write_figures(directory, traces, result.history)
+    if cfg.get("traces", True) or cfg.get("figures", True):
+        traces = {name: problem.simulate(parameters[name]) for name in names}
+        if cfg.get("traces", True):
+            store.write_traces(traces, directory / "traces.mcap")
+        if cfg.get("figures", True):
+            from fpid import figures  # matplotlib: only when figures are drawn
+
+            figures.write_figures(directory, traces, result.history)
     store.write_table(params, directory / "params.parquet")
     store.write_table(metrics, directory / "metrics.parquet")
     print(comparison_table(metrics, params, paper_condition(problem.settings)))

@@ -78,3 +78,10 @@ def test_same_seed_gives_equal_params_for_any_worker_count(run_dir, tmp_path):
     other = tmp_path / "again"
     run_app("+experiment=paper", *SMALL, "workers=1", f"hydra.run.dir={other}")
     assert pd.read_parquet(other / "params.parquet").equals(pd.read_parquet(run_dir / "params.parquet"))
+
+
+def test_a_sweep_run_can_skip_figures_and_traces(tmp_path):
+    directory = tmp_path / "lean"
+    run_app("+experiment=paper", *SMALL, "figures=false", "traces=false", f"hydra.run.dir={directory}")
+    assert (directory / "metrics.parquet").is_file() and (directory / "history.parquet").is_file()
+    assert not (directory / "traces.mcap").exists() and not (directory / "figures").exists()
