@@ -116,3 +116,26 @@ def test_two_processes_share_one_sqlite_study(tmp_path):
     values = sorted(trial.value for trial in complete)
     both = pd.concat([pd.read_parquet(tmp_path / str(seed) / "history.parquet") for seed in (0, 1)])
     np.testing.assert_allclose(sorted(both.J), values)  # every trial of the study is one process's evaluation
+
+
+def test_the_optimizer_study_report(tmp_path):
+    command = [sys.executable, "-m", "fpid.run", "-m", "+experiment=paper", "optimizer=pso,random", "seed=0,1",
+               "optimizer.budget=40", "sim.duration=2", "figures=false", "traces=false", "progress=false",
+               f"hydra.sweep.dir={tmp_path / 'study'}"]
+    result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    reference = [sys.executable, "-m", "fpid.run", "+experiment=paper", "optimizer.budget=200", "sim.duration=2",
+                 "figures=false", "traces=false", "progress=false", f"hydra.run.dir={tmp_path / 'reference' / 'pso'}"]
+    assert subprocess.run(reference, cwd=ROOT, capture_output=True, timeout=300).returncode == 0
+    from analysis.optimizers import optimizers, target_label
+
+    table = optimizers(tmp_path / "study", [tmp_path / "reference"])
+    assert sorted(table.optimizer) == ["pso", "pso", "random", "random"] and (table.budget == 40).all()
+    star = min(table["best J"].min(), pd.read_parquet(tmp_path / "study" / "optimizers" / "references.parquet")
+               ["best J"].min())
+    for _, row in table.iterrows():  # a run reaches J*(1 + gap) exactly when its best J is that good
+        assert np.isnan(row[target_label(1e-3)]) == (row["best J"] > star * (1 + 1e-3))
+    out = tmp_path / "study" / "optimizers"
+    for name in ("optimizers.parquet", "report.md", "ecdf.png", "best_j.png", "basins.png"):
+        assert (out / name).is_file(), name
+    assert f"J* = {star:.6f}" in (out / "report.md").read_text()
