@@ -66,11 +66,25 @@ def deviate(num, den, deviation: dict | None = None) -> tuple[np.ndarray, np.nda
     return num, den
 
 
-def discretise(num, den, dt: float) -> DiscretePlant:
-    """Exact zero-order-hold discretisation of num/den at step dt (s)."""
-    from scipy import signal  # 0.9 s to import: only when a plant is built, not to validate a config
-
+def state_space(num, den) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Controller canonical form (A, B, C) of a strictly proper num/den, as scipy.signal.tf2ss builds it."""
     num, den = check_transfer_function(num, den)
-    A, B, C, D = signal.tf2ss(num, den)
-    Ad, Bd, Cd, _, _ = signal.cont2discrete((A, B, C, D), dt, method="zoh")
-    return DiscretePlant(np.ascontiguousarray(Ad), np.ascontiguousarray(Bd[:, 0]), np.ascontiguousarray(Cd[0]), dt)
+    num, den = num / den[0], den / den[0]
+    order = den.size - 1
+    padded = np.concatenate([np.zeros(order + 1 - num.size), num])
+    A = np.vstack([-den[None, 1:], np.eye(order - 1, order)])
+    B = np.eye(order, 1)
+    C = padded[None, 1:] - np.outer(padded[:1], den[1:])
+    return A, B, C
+
+
+def discretise(num, den, dt: float) -> DiscretePlant:
+    """Exact zero-order-hold discretisation of num/den at step dt (s): expm of the augmented matrix."""
+    from scipy.linalg import expm  # a third of scipy.signal's import time
+
+    A, B, C = state_space(num, den)
+    order = A.shape[0]
+    augmented = np.vstack([np.hstack([A, B]), np.zeros((1, order + 1))])
+    exponential = expm(dt * augmented)[:order, :]
+    Ad, Bd = exponential[:, :order], exponential[:, order:]
+    return DiscretePlant(np.ascontiguousarray(Ad), np.ascontiguousarray(Bd[:, 0]), np.ascontiguousarray(C[0]), dt)

@@ -57,3 +57,15 @@ def test_bad_deviation_names_its_key(deviation, key):
 def test_improper_or_degenerate_transfer_function_is_refused(num, den, key):
     with pytest.raises(ValueError, match=key):
         check_transfer_function(num, den)
+
+
+@pytest.mark.parametrize("dt", [0.001, 0.01])
+def test_our_discretisation_is_scipys_bit_for_bit(dt):
+    from scipy import signal
+
+    A, B, C, D = signal.tf2ss(NUM, DEN)
+    Ad, Bd, Cd, _, _ = signal.cont2discrete((A, B, C, D), dt, method="zoh")
+    ours = discretise(NUM, DEN, dt)
+    np.testing.assert_array_equal(ours.A, Ad)
+    np.testing.assert_array_equal(ours.B, Bd[:, 0])
+    np.testing.assert_array_equal(ours.C, Cd[0])
