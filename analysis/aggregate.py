@@ -18,7 +18,7 @@ from analysis.common import (
 )
 from fpid import store
 from fpid.figures import save
-from fpid.problem import METRIC_COLUMNS
+from fpid.problem import METRIC_COLUMNS, METRIC_NAMES
 from fpid.config import Settings
 from fpid.report import PAPER, paper_condition
 
@@ -39,7 +39,7 @@ def collect(sweep_dir) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
         comparable = is_paper_condition(run)
         metrics = store.read_table(run / "metrics.parquet")
         for row in metrics.itertuples(index=False):
-            for metric in METRIC_COLUMNS + ("J",):
+            for metric in [name for name in METRIC_NAMES + ("J",) if name in metrics.columns]:
                 long_rows.append({**labels, "run": run.name, "seed": seed, "controller": row.controller,
                                   "metric": metric, "value": float(getattr(row, metric)),
                                   "paper_condition": comparable})

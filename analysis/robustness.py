@@ -22,9 +22,9 @@ from fpid import store
 from fpid.config import PARAMETER_NAMES
 from fpid.figures import LABELS, save
 from fpid.plant import deviation_names
-from fpid.problem import METRIC_COLUMNS, Problem
+from fpid.problem import METRIC_COLUMNS, METRIC_NAMES, Problem
 
-COLUMNS = ["scenario", "controller", "step", "parameter", "deviation", *METRIC_COLUMNS, "J", "feasible"]
+COLUMNS = ["scenario", "controller", "step", "parameter", "deviation", *METRIC_NAMES, "J", "feasible"]
 
 
 def evaluate_condition(cfg, params: pd.DataFrame, labels: dict) -> list[dict]:
@@ -34,11 +34,11 @@ def evaluate_condition(cfg, params: pd.DataFrame, labels: dict) -> list[dict]:
         scored = Problem(cfg).evaluate(X)
     except ValueError as error:
         print(f"analysis.robustness: {labels}: {error}", file=sys.stderr)
-        scored = pd.DataFrame({name: np.nan for name in (*METRIC_COLUMNS, "J")}, index=range(len(X)))
+        scored = pd.DataFrame({name: np.nan for name in (*METRIC_NAMES, "J")}, index=range(len(X)))
         scored["feasible"] = False
     rows = []
     for controller, (_, row) in zip(params.controller, scored.iterrows()):
-        rows.append({**labels, "controller": controller, **{m: float(row[m]) for m in (*METRIC_COLUMNS, "J")},
+        rows.append({**labels, "controller": controller, **{m: float(row[m]) for m in (*METRIC_NAMES, "J")},
                      "feasible": bool(row["feasible"])})
     return rows
 

@@ -85,3 +85,47 @@ def write_figures(directory: Path, traces: dict[str, pd.DataFrame], history: pd.
     save(convergence_figure(history), folder / "convergence.png")
     save(membership_figure(), folder / "membership.png")
     save(surfaces_figure(), folder / "surfaces.png")
+
+
+UNITS = {"ITAE": "ITAE (m s²)", "Ts": "Ts (s)", "OS": "OS (fraction of the step)", "Eu": "Eu (rudder units² s)",
+         "Sr": "Sr (fraction of samples)", "TV": "TV, rudder travel (rudder units)"}
+PAPER_POINTS = {"paper fuzzy PID": {"ITAE": 0.2631, "Eu": 7980.0}, "paper PSO fuzzy PID": {"ITAE": 0.1473, "Eu": 7935.0}}
+
+
+def pareto_figure(front: pd.DataFrame, evaluated: pd.DataFrame, baseline: dict, eq7: pd.Series, objectives,
+                  box: float = 1.5):
+    """The front, feasible evaluations, baseline, best eq. 7 J and the paper's points, up to box x the baseline."""
+    pairs = [(objectives[i], objectives[j]) for i in range(len(objectives)) for j in range(i + 1, len(objectives))]
+    figure, axes = plt.subplots(1, len(pairs), figsize=(6.5 * len(pairs), 4.8), squeeze=False)
+    for axis, (x, y) in zip(axes[0], pairs):
+        axis.scatter(evaluated[x], evaluated[y], s=5, color="0.8", label="feasible evaluations")
+        axis.plot(front[x], front[y], "o-" if len(objectives) == 2 else "o", ms=3.5, lw=1, label=f"front ({len(front)})")
+        axis.scatter([baseline[x]], [baseline[y]], marker="*", s=160, color="k", zorder=5, label="baseline fuzzy PID")
+        axis.scatter([eq7[x]], [eq7[y]], marker="D", s=60, color="tab:red", zorder=5, label="best eq. 7 J")
+        if (x, y) == ("ITAE", "Eu"):
+            for (label, point), marker in zip(PAPER_POINTS.items(), ("s", "^")):
+                axis.scatter([point["ITAE"]], [point["Eu"]], marker=marker, s=60, facecolor="none",
+                             edgecolor="tab:green", zorder=5, label=label)
+        axis.set(xlabel=UNITS[x], ylabel=UNITS[y], xlim=(0, box * baseline[x]), ylim=(0, box * baseline[y]))
+        axis.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    axes[0, 0].set_title(f"Feasible Pareto front (OS, Sr within limits), up to {box:g} x the baseline")
+    figure.tight_layout()
+    return figure
+
+
+def front_steps_figure(traces: dict[str, pd.DataFrame]):
+    """Depth and rudder command of a few front points."""
+    figure, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for label, frame in traces.items():
+        top.plot(frame.t, frame.z, lw=1.1, label=label)
+        bottom.plot(frame.t, frame.u, lw=0.9, label=label)
+    first = next(iter(traces.values()))
+    top.plot(first.t, first.r, "k--", lw=0.8, label="command")
+    top.set(ylabel="depth z (m)", title="Step responses along the front")
+    bottom.set(xlabel="t (s)", ylabel="rudder command u")
+    for axis in (top, bottom):
+        axis.grid(alpha=0.3)
+    top.legend(fontsize=7)
+    figure.tight_layout()
+    return figure

@@ -5,7 +5,7 @@ from numba import njit
 
 from fpid.fuzzy import infer_scalar
 
-METRICS = ("ITAE", "Ts", "OS", "Eu", "Sr", "diverged")
+METRICS = ("ITAE", "Ts", "OS", "Eu", "Sr", "diverged", "TV")  # TV: rudder travel, sum |u_k - u_k-1|
 TRACE_FIELDS = ("t", "r", "z", "e", "ec", "u", "kp", "ki", "kd")
 DIVERGENCE_BOUND = 1e6
 COMMAND_BOUND = 1e300  # an unsaturated command beyond this (or NaN) counts as divergence
@@ -36,6 +36,8 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
     error_previous = np.zeros(LANES)
     itae = np.zeros(LANES)
     energy = np.zeros(LANES)
+    travel = np.zeros(LANES)
+    command = np.zeros(LANES)  # the last held command; 0 at rest before t = 0
     saturated = np.zeros(LANES, dtype=np.int64)
     peak = np.zeros(LANES)
     last_outside = np.zeros(LANES, dtype=np.int64)
@@ -52,6 +54,8 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
             error_previous[lane] = -noise[0]  # at rest before t = 0: command 0, depth 0
             itae[lane] = 0.0
             energy[lane] = 0.0
+            travel[lane] = 0.0
+            command[lane] = 0.0
             saturated[lane] = 0
             peak[lane] = 0.0
             last_outside[lane] = -1
@@ -120,6 +124,8 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
                 if last_sample:
                     continue
                 energy[lane] += u * u * dt
+                travel[lane] += abs(u - command[lane])
+                command[lane] = u
                 if abs(u) >= saturation_level:
                     saturated[lane] += 1
                 drive = u + disturbance[k]
@@ -145,3 +151,4 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
             metrics[p, 3] = energy[lane]
             metrics[p, 4] = saturated[lane] / (n_samples - 1)
             metrics[p, 5] = 1.0 if diverged[lane] else 0.0
+            metrics[p, 6] = travel[lane]

@@ -33,6 +33,12 @@ def control_energy(t: np.ndarray, command: np.ndarray) -> float:
     return float(np.sum(command[:-1] ** 2 * np.diff(t)))
 
 
+def total_variation(command: np.ndarray) -> float:
+    """Rudder travel sum |u_k - u_k-1| over the held samples, from rest (u = 0 before t = 0), rudder units."""
+    held = np.concatenate([[0.0], command[:-1]])
+    return float(np.sum(np.abs(np.diff(held))))
+
+
 def saturation_rate(command: np.ndarray, u_max: float, fraction: float = 0.95) -> float:
     """Fraction of held samples with |u| >= fraction * u_max."""
     return float(np.mean(np.abs(command[:-1]) >= fraction * u_max))

@@ -9,7 +9,8 @@ from fpid.fuzzy import SLOT_TABLE
 from fpid.kernel import METRICS, TRACE_FIELDS, closed_loop
 from fpid.plant import discretise
 
-METRIC_COLUMNS = METRICS[:5]  # ITAE, Ts, OS, Eu, Sr
+METRIC_COLUMNS = METRICS[:5]  # ITAE, Ts, OS, Eu, Sr: the paper's five
+METRIC_NAMES = METRIC_COLUMNS + ("TV",)  # with rudder travel
 FEASIBILITY_EPSILON = 1e-12
 
 
@@ -45,7 +46,7 @@ class Problem:
         if base[5]:
             raise ValueError("controller: the baseline fuzzy PID diverges; "
                              "fitness normalisation needs a stable baseline")
-        self.baseline_metrics = dict(zip(METRIC_COLUMNS, base[:5]))
+        self.baseline_metrics = {**dict(zip(METRIC_COLUMNS, base[:5])), "TV": base[6]}
 
     def _run(self, X: np.ndarray, traces: np.ndarray) -> np.ndarray:
         """Kernel call for X (n, 6); fills traces when its first axis is n."""
@@ -68,7 +69,7 @@ class Problem:
         f = self.settings.fitness
         w = f.weights
         base = self.baseline_metrics
-        itae, settling, overshoot, energy, saturation, diverged = raw.T
+        itae, settling, overshoot, energy, saturation, diverged = raw[:, :6].T
         settling_scale = f.settling_time_scale or base["Ts"]
         violation = np.maximum(0.0, energy / base["Eu"] - 1.0 - f.energy_tolerance)
         if f.saturation_tolerance is not None:
@@ -87,11 +88,21 @@ class Problem:
         objective = np.where(diverged, f.divergence_penalty, np.minimum(objective, f.divergence_penalty))
         violation = np.where(diverged, f.divergence_penalty, violation)
         frame = pd.DataFrame(raw[:, :5], columns=list(METRIC_COLUMNS))
+        frame["TV"] = raw[:, 6]
         frame["J"] = fitness
         frame["violation"] = violation
         frame["feasible"] = violation == 0.0
         frame["objective"] = objective
         return frame
+
+    def constraints(self, scored: pd.DataFrame) -> np.ndarray:
+        """G <= 0 (n, 2) of a multi-objective run: overshoot over its tolerance, saturation over its limit."""
+        f = self.settings.fitness
+        overshoot = scored.OS.to_numpy() - f.overshoot_tolerance
+        limit = np.inf if f.saturation_tolerance is None else self.baseline_metrics["Sr"] + f.saturation_tolerance
+        saturation = scored.Sr.to_numpy() - limit
+        G = np.column_stack([overshoot, np.maximum(saturation, -1.0)])
+        return np.where(scored.violation.to_numpy()[:, None] >= f.divergence_penalty, f.divergence_penalty, G)
 
     def evaluate(self, X, workers: int | None = None) -> pd.DataFrame:
         """Metrics, J and feasibility for X (n, 6); workers > 1 uses a process pool kept on the problem."""

@@ -5,7 +5,7 @@ import math
 import pandas as pd
 
 from fpid.config import PARAMETER_NAMES, Settings
-from fpid.problem import METRIC_COLUMNS
+from fpid.problem import METRIC_COLUMNS, METRIC_NAMES
 
 PAPER = {  # paper table (abstract, section V): fuzzy PID -> PSO fuzzy PID
     "fuzzy_pid": {"ITAE": 0.2631, "Ts": 2.301, "OS": 0.1494, "Eu": 7980.0, "Sr": 0.004},
@@ -60,10 +60,10 @@ def _difference(ours: float, paper: float | None, name: str) -> str:
 def comparison_table(metrics: pd.DataFrame, params: pd.DataFrame | None = None, condition: str | None = None) -> str:
     """Our three controllers, each with the paper's rows and our difference; the paper's rows only if comparable."""
     rows = metrics.set_index("controller")
-    lines = [f"{'':26s}" + "".join(f"{name:>12s}" for name in METRIC_COLUMNS)]
+    lines = [f"{'':26s}" + "".join(f"{name:>12s}" for name in METRIC_NAMES)]
 
     def line(label, values):
-        return f"{label:26s}" + "".join(_cell(values.get(name)) for name in METRIC_COLUMNS)
+        return f"{label:26s}" + "".join(_cell(values.get(name)) for name in METRIC_NAMES)
 
     for controller in rows.index:
         ours = rows.loc[controller]
@@ -75,7 +75,8 @@ def comparison_table(metrics: pd.DataFrame, params: pd.DataFrame | None = None, 
             lines.append(f"{'  paper':26s}(reports no values for this controller)")
             continue
         lines.append(line("  paper table", table))
-        lines.append(f"{'  ours vs paper table':26s}" + "".join(_difference(ours[n], table[n], n) for n in METRIC_COLUMNS))
+        lines.append(f"{'  ours vs paper table':26s}" + "".join(_difference(ours[n], table.get(n), n)
+                                                               for n in METRIC_COLUMNS))
         lines.append(line("  paper figure text", text))
         lines.append(f"{'  ours vs figure text':26s}" + "".join(_difference(ours[n], text.get(n), n)
                                                                for n in METRIC_COLUMNS))

@@ -12,9 +12,10 @@ import pandas as pd
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from fpid import store
+from fpid import pareto, store
 from fpid.config import Settings, renamed_key
 from fpid.evaluate import Evaluator, WorkerError
+from fpid.optimizers.options import MULTI_OBJECTIVE
 from fpid.problem import Problem
 from fpid.report import comparison_table, paper_condition
 from fpid.tuning import tune
@@ -40,6 +41,32 @@ def progress_bar(total: int, name: str, enabled: bool):
     return tqdm(total=total, desc=name, unit="eval", file=sys.stderr, dynamic_ncols=True)
 
 
+FRONT_STEPS = 5  # front points whose step responses are drawn
+
+
+def write_front(problem: Problem, result, directory: Path, draw: bool) -> None:
+    """A multi-objective run: hypervolume per batch into the history, pareto.parquet, the front's figures."""
+    objectives = problem.settings.optimizer.options.objectives
+    result.history["hypervolume"] = pareto.hypervolume_by_batch(result.history, problem, objectives)
+    front = pareto.front(result.history, problem, objectives)
+    store.write_table(front, directory / "pareto.parquet")
+    print(f"Pareto front: {len(front)} feasible non-dominated points, hypervolume "
+          f"{result.history.hypervolume.iloc[-1]:.4f} (objectives / baseline, reference {pareto.REFERENCE})")
+    if not draw or front.empty:
+        return
+    from fpid import figures
+
+    evaluated = result.history[pareto.feasible(result.history, problem)]
+    eq7 = result.history.loc[result.history.J.idxmin()]
+    baseline = problem.baseline_metrics
+    figures.save(figures.pareto_figure(front, evaluated, baseline, eq7, objectives),
+                 directory / "figures" / "pareto.png")
+    picks = np.unique(np.linspace(0, len(front) - 1, FRONT_STEPS).round().astype(int))
+    traces = {f"{objectives[0]} {front[objectives[0]].iloc[i]:.3g}, {objectives[1]} {front[objectives[1]].iloc[i]:.4g}":
+              problem.simulate(front.loc[i, list(problem.names)].to_numpy(dtype=float)) for i in picks}
+    figures.save(figures.front_steps_figure(traces), directory / "figures" / "pareto_steps.png")
+
+
 def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     """Tune and compare the three controllers, write every run file into directory; metrics back."""
     directory = Path(directory)
@@ -60,6 +87,8 @@ def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
         finally:
             if bar is not None:
                 bar.close()
+    if optimizer.name in MULTI_OBJECTIVE:
+        write_front(problem, result, directory, bool(cfg.get("figures", True)))
     parameters = controllers(problem, result.best_theta)
     names = list(parameters)
     X = np.vstack([parameters[name] for name in names])

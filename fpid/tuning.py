@@ -56,11 +56,6 @@ def best_row(history: pd.DataFrame, constraints: str) -> int:
     return int(np.lexsort((history.evaluation.to_numpy(), history.J.to_numpy(), history.violation.to_numpy()))[0])
 
 
-def tell(optimizer, scored: pd.DataFrame) -> None:
-    """Give one scored batch to the optimizer."""
-    optimizer.tell(scored.J.to_numpy(), scored.violation.to_numpy(), scored.objective.to_numpy())
-
-
 def replay(optimizer, frames: list[pd.DataFrame], name: str) -> None:
     """Re-ask and re-tell the recorded batches, evaluating nothing; ValueError if an ask differs from the record."""
     if not optimizer.replayable:
@@ -71,7 +66,7 @@ def replay(optimizer, frames: list[pd.DataFrame], name: str) -> None:
             raise ValueError(f"resume: replaying {name} did not reproduce batch {int(frame.iteration.iloc[0])} of the "
                              "checkpoint, so it cannot continue bit for bit; start the run again")
         if len(frame) == len(asked):
-            tell(optimizer, frame)
+            optimizer.tell(frame)
 
 
 def incumbent(best: pd.DataFrame | None, frame: pd.DataFrame, constraints: str) -> pd.DataFrame:
@@ -118,7 +113,7 @@ def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = N
             evaluations += len(X)
             started = time.perf_counter()
             if len(X) == len(asked):  # a batch cut by the budget ends the run untold
-                tell(optimizer, frame)
+                optimizer.tell(frame)
             timing.append({"iteration": len(frames) - 1, "evaluations": len(X), "evaluate_s": evaluating,
                            "ask_tell_s": asking + time.perf_counter() - started})
             if checkpoint is not None:

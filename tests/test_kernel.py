@@ -74,6 +74,7 @@ def test_kernel_metrics_equal_the_reference_definitions_on_its_trace(short_probl
     assert row.OS == pytest.approx(metrics.overshoot(z, 1.0), rel=1e-9, abs=1e-12)
     assert row.Eu == pytest.approx(metrics.control_energy(t, u), rel=1e-9)
     assert row.Sr == pytest.approx(metrics.saturation_rate(u, c.controller.u_max, c.fitness.saturation_fraction))
+    assert row.TV == pytest.approx(metrics.total_variation(u), rel=1e-9)
 
 
 def test_batch_equals_one_at_a_time_bit_for_bit(problem):

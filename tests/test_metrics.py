@@ -39,3 +39,8 @@ def test_control_energy_of_held_samples():
 def test_saturation_rate_counts_held_samples_near_the_limit():
     u = np.array([200, 190, 189, -195, 0, 0, 0, 0, 0, 0, 999])  # last sample is not held
     assert metrics.saturation_rate(u, 200.0, 0.95) == pytest.approx(0.3)
+
+
+def test_total_variation_counts_travel_from_rest_over_held_samples():
+    u = np.array([2.0, -1.0, -1.0, 3.0, 99.0])  # the last sample is not held
+    assert metrics.total_variation(u) == pytest.approx(2 + 3 + 0 + 4)

@@ -8,7 +8,7 @@ def make_optimizer(problem, generator: np.random.Generator):
     settings = problem.settings.optimizer
     if settings.name == "pso":
         from fpid.optimizers.swarm import ParticleSwarm as kind
-    elif settings.name in ("de", "ga", "cmaes"):
+    elif settings.name in ("de", "ga", "cmaes", "nsga2"):
         from fpid.optimizers.pymoo_algorithms import PymooAlgorithm as kind
     elif settings.name == "tpe":
         from fpid.optimizers.optuna_tpe import TreeParzen as kind

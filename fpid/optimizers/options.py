@@ -7,7 +7,7 @@ from fpid.config import number
 from fpid.pso import TOPOLOGIES
 
 CONSTRAINT_RULES = ("penalty", "feasibility_first")
-FEASIBILITY_FIRST = ("pso", "de", "ga", "tpe", "random")  # cmaes: pymoo's CMA-ES sees one objective only
+FEASIBILITY_FIRST = ("pso", "de", "ga", "tpe", "random", "nsga2")  # cmaes: pymoo's CMA-ES sees one objective only
 
 
 def _choice(section: Mapping, key: str, choices: tuple, default: str) -> str:
@@ -142,6 +142,29 @@ def random_options(section: Mapping) -> RandomOptions:
                          include_baseline=bool(section.get("include_baseline", True)))
 
 
+@dataclass(frozen=True)
+class ParetoOptions:
+    """pymoo's NSGA-II: population size, the metrics minimised together, the baseline in the first population."""
+
+    pop_size: int
+    objectives: tuple
+    include_baseline: bool
+
+
+def pareto_options(section: Mapping) -> ParetoOptions:
+    """Validated NSGA-II options; objectives are two or three distinct metric names."""
+    from fpid.problem import METRIC_NAMES
+
+    objectives = tuple(section.get("objectives") or ())
+    unknown = [name for name in objectives if name not in METRIC_NAMES]
+    if unknown or len(set(objectives)) != len(objectives) or not 2 <= len(objectives) <= 3:
+        raise ValueError(f"optimizer.objectives: expected 2 or 3 distinct of {', '.join(METRIC_NAMES)}, "
+                         f"got {list(objectives)}")
+    return ParetoOptions(pop_size=_count(section, "pop_size", minimum=4), objectives=objectives,
+                         include_baseline=bool(section.get("include_baseline", True)))
+
+
 PARSERS = {"pso": pso_options, "de": population_options, "ga": population_options, "cmaes": cmaes_options,
-           "tpe": tpe_options, "random": random_options}
+           "tpe": tpe_options, "random": random_options, "nsga2": pareto_options}
+MULTI_OBJECTIVE = ("nsga2",)  # constraints as G <= 0 on overshoot and saturation; the energy cap is an objective
 COMMON_KEYS = ("name", "budget", "constraints")

@@ -10,7 +10,7 @@ from fpid.optimizers import library_seed
 def open_storage(url: str | None, attempts: int = 20):
     """Optuna's RDB storage at url (None: in memory); processes that start together may race to create its tables."""
     import optuna
-    from sqlalchemy.exc import OperationalError
+    from sqlalchemy.exc import SQLAlchemyError
 
     if url is None:
         return None
@@ -18,7 +18,7 @@ def open_storage(url: str | None, attempts: int = 20):
     for attempt in range(attempts):
         try:
             return optuna.storages.RDBStorage(url, engine_kwargs=engine)
-        except OperationalError:
+        except SQLAlchemyError:  # a table or version row created by another process meanwhile
             if attempt == attempts - 1:
                 raise
             time.sleep(0.1 * (attempt + 1))
@@ -61,9 +61,9 @@ class TreeParzen:
         self.trials = [self.study.ask(self.distributions) for _ in range(self.batch)]
         return np.array([[trial.params[key] for key in self.names] for trial in self.trials], dtype=float)
 
-    def tell(self, fitness, violation, objective) -> None:
+    def tell(self, scored) -> None:
         """Complete the asked trials with J, or with the objective and the violation as a constraint."""
-        for trial, J, excess, value in zip(self.trials, fitness, violation, objective):
+        for trial, J, excess, value in zip(self.trials, scored.J, scored.violation, scored.objective):
             if self.constrained:
                 trial.set_user_attr("violation", float(excess))
                 self.study.tell(trial, float(value))

@@ -1,4 +1,4 @@
-"""pymoo's DE, GA and CMA-ES through Algorithm.ask/tell on a box problem whose values we supply."""
+"""pymoo's DE, GA, CMA-ES and NSGA-II through Algorithm.ask/tell on a box problem whose values we supply."""
 
 import numpy as np
 
@@ -22,6 +22,11 @@ def build(problem, settings, generator: np.random.Generator):
 
         return DE(pop_size=o.pop_size, variant=o.variant, CR=o.crossover, F=o.weight,
                   sampling=initial_population(problem, o.pop_size, o.include_baseline, generator))
+    if settings.name == "nsga2":
+        from pymoo.algorithms.moo.nsga2 import NSGA2
+
+        return NSGA2(pop_size=o.pop_size, eliminate_duplicates=True,
+                     sampling=initial_population(problem, o.pop_size, o.include_baseline, generator))
     if settings.name == "ga":
         from pymoo.algorithms.soo.nonconvex.ga import GA
 
@@ -44,8 +49,12 @@ class PymooAlgorithm:
         from pymoo.core.termination import NoTermination
 
         lower, upper = problem.bounds.T
-        self.constrained = settings.constraints == "feasibility_first"
-        self.box = BoxProblem(n_var=lower.size, n_obj=1, n_ieq_constr=1 if self.constrained else 0, xl=lower, xu=upper)
+        self.problem = problem
+        self.objectives = getattr(settings.options, "objectives", None)
+        self.constrained = settings.constraints == "feasibility_first" or self.objectives is not None
+        constraints = 2 if self.objectives else (1 if self.constrained else 0)
+        self.box = BoxProblem(n_var=lower.size, n_obj=len(self.objectives or "J"), n_ieq_constr=constraints,
+                              xl=lower, xu=upper)
         self.algorithm = build(problem, settings, generator)
         self.algorithm.setup(self.box, termination=NoTermination(), seed=library_seed(generator), verbose=False)
         self.population = None
@@ -57,14 +66,19 @@ class PymooAlgorithm:
             return np.empty((0, self.box.n_var))
         return np.array(self.population.get("X"), dtype=float)
 
-    def tell(self, fitness, violation, objective) -> None:
-        """Give the infills their values: F = J, or F = the unpenalised objective with G = violation."""
+    def values(self, scored) -> dict:
+        """pymoo's F (and G <= 0) for a scored batch: J, the unpenalised objective with the violation, or metrics."""
+        if self.objectives:
+            return {"F": scored[list(self.objectives)].to_numpy(), "G": self.problem.constraints(scored)}
+        if self.constrained:
+            return {"F": scored.objective.to_numpy()[:, None], "G": scored.violation.to_numpy()[:, None]}
+        return {"F": scored.J.to_numpy()[:, None]}
+
+    def tell(self, scored) -> None:
+        """Give the infills their values."""
         from pymoo.core.evaluator import Evaluator
         from pymoo.problems.static import StaticProblem
 
-        if self.constrained:
-            static = StaticProblem(self.box, F=np.asarray(objective)[:, None], G=np.asarray(violation)[:, None])
-        else:
-            static = StaticProblem(self.box, F=np.asarray(fitness)[:, None])
+        static = StaticProblem(self.box, **self.values(scored))
         Evaluator().eval(static, self.population)
         self.algorithm.tell(infills=self.population)

@@ -28,5 +28,5 @@ class SobolSearch:
             X[0], self.start = np.clip(self.start, self.lower, self.upper), None
         return X
 
-    def tell(self, fitness, violation, objective) -> None:
+    def tell(self, scored) -> None:
         """Nothing to learn."""

@@ -20,6 +20,6 @@ class ParticleSwarm:
         """The swarm's positions (a copy)."""
         return self.swarm.ask()
 
-    def tell(self, fitness, violation, objective) -> None:
-        """Move the swarm after its positions were scored."""
-        self.swarm.tell(fitness, violation)
+    def tell(self, scored) -> None:
+        """Move the swarm after its positions were scored (J and violation of each)."""
+        self.swarm.tell(scored.J.to_numpy(), scored.violation.to_numpy())
