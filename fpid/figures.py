@@ -94,14 +94,14 @@ PAPER_POINTS = {"paper fuzzy PID": {"ITAE": 0.2631, "Eu": 7980.0}, "paper PSO fu
 
 def pareto_figure(front: pd.DataFrame, evaluated: pd.DataFrame, baseline: dict, eq7: pd.Series, objectives,
                   box: float = 1.5):
-    """The front, feasible evaluations, baseline, best eq. 7 J and the paper's points, up to box x the baseline."""
+    """The front, feasible evaluations, baseline, eq. 7 optimum and the paper's points, up to box x the baseline."""
     pairs = [(objectives[i], objectives[j]) for i in range(len(objectives)) for j in range(i + 1, len(objectives))]
     figure, axes = plt.subplots(1, len(pairs), figsize=(6.5 * len(pairs), 4.8), squeeze=False)
     for axis, (x, y) in zip(axes[0], pairs):
         axis.scatter(evaluated[x], evaluated[y], s=5, color="0.8", label="feasible evaluations")
         axis.plot(front[x], front[y], "o-" if len(objectives) == 2 else "o", ms=3.5, lw=1, label=f"front ({len(front)})")
         axis.scatter([baseline[x]], [baseline[y]], marker="*", s=160, color="k", zorder=5, label="baseline fuzzy PID")
-        axis.scatter([eq7[x]], [eq7[y]], marker="D", s=60, color="tab:red", zorder=5, label="best eq. 7 J")
+        axis.scatter([eq7[x]], [eq7[y]], marker="D", s=60, color="tab:red", zorder=5, label="eq. 7 optimum (PSO)")
         if (x, y) == ("ITAE", "Eu"):
             for (label, point), marker in zip(PAPER_POINTS.items(), ("s", "^")):
                 axis.scatter([point["ITAE"]], [point["Eu"]], marker=marker, s=60, facecolor="none",

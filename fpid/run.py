@@ -44,7 +44,20 @@ def progress_bar(total: int, name: str, enabled: bool):
 FRONT_STEPS = 5  # front points whose step responses are drawn
 
 
-def write_front(problem: Problem, result, directory: Path, draw: bool) -> None:
+def eq7_optimum(cfg: DictConfig, evaluator: Evaluator) -> pd.Series:
+    """The paper experiment's answer on the same problem: our PSO on eq. 7 (same seed), its metrics."""
+    from omegaconf import OmegaConf
+
+    from fpid.hydra_compose import CONFIG_DIR
+
+    single = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    single.optimizer = OmegaConf.load(CONFIG_DIR / "optimizer" / "pso.yaml")
+    problem = Problem(single)
+    theta = tune(single, problem=problem, evaluator=evaluator).best_theta
+    return pd.concat([pd.Series(theta, index=list(problem.names)), problem.evaluate(theta).iloc[0]])
+
+
+def write_front(problem: Problem, result, directory: Path, draw: bool, eq7: pd.Series) -> None:
     """A multi-objective run: hypervolume per batch into the history, pareto.parquet, the front's figures."""
     objectives = problem.settings.optimizer.options.objectives
     result.history["hypervolume"] = pareto.hypervolume_by_batch(result.history, problem, objectives)
@@ -52,12 +65,15 @@ def write_front(problem: Problem, result, directory: Path, draw: bool) -> None:
     store.write_table(front, directory / "pareto.parquet")
     print(f"Pareto front: {len(front)} feasible non-dominated points, hypervolume "
           f"{result.history.hypervolume.iloc[-1]:.4f} (objectives / baseline, reference {pareto.REFERENCE})")
+    better = front[(front.ITAE < 0.99 * eq7.ITAE) & (front.Eu < 0.99 * eq7.Eu)]
+    print(f"eq. 7 optimum (PSO, same seed): ITAE {eq7.ITAE:.4g}, Eu {eq7.Eu:.5g}; front points better in both by "
+          f"over 1 %: {len(better)}" + (f" (best ITAE {better.ITAE.min():.4g} at Eu {better.loc[better.ITAE.idxmin(), 'Eu']:.5g})"
+                                       if len(better) else ""))
     if not draw or front.empty:
         return
     from fpid import figures
 
     evaluated = result.history[pareto.feasible(result.history, problem)]
-    eq7 = result.history.loc[result.history.J.idxmin()]
     baseline = problem.baseline_metrics
     figures.save(figures.pareto_figure(front, evaluated, baseline, eq7, objectives),
                  directory / "figures" / "pareto.png")
@@ -88,7 +104,9 @@ def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
             if bar is not None:
                 bar.close()
     if optimizer.name in MULTI_OBJECTIVE:
-        write_front(problem, result, directory, bool(cfg.get("figures", True)))
+        with Evaluator(problem, problem.settings.workers) as evaluator:
+            optimum = eq7_optimum(cfg, evaluator)
+        write_front(problem, result, directory, bool(cfg.get("figures", True)), optimum)
     parameters = controllers(problem, result.best_theta)
     names = list(parameters)
     X = np.vstack([parameters[name] for name in names])
