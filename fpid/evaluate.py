@@ -1,6 +1,8 @@
 """Process pool that evaluates a swarm in chunks, one chunk per worker, workers started once."""
 
+import ctypes
 import multiprocessing
+import os
 import signal
 import warnings
 from concurrent.futures import ProcessPoolExecutor
@@ -11,11 +13,26 @@ import numpy as np
 _problem = None
 
 
-def _start_worker(problem) -> None:
+PR_SET_PDEATHSIG = 1  # Linux prctl option: a signal for this process when its parent dies
+
+
+def _die_with_parent(parent: int) -> None:
+    """Ask Linux for SIGTERM when the parent dies, whatever kills it (SIGKILL, the OOM killer); elsewhere a no-op."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # the parent died before the request took effect
+        os._exit(1)
+
+
+def _start_worker(problem, parent: int) -> None:
     """Keep the problem in the worker and load the compiled kernel once; Ctrl-C is the parent's job."""
     global _problem
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _die_with_parent(parent)
     _problem = problem
     _problem.raw_metrics(problem.baseline)
 
@@ -51,7 +68,7 @@ class Evaluator:
         """A fresh pool (fork by default: works from scripts, inherits the compiled kernel)."""
         context = multiprocessing.get_context(self.start_method)
         pool = ProcessPoolExecutor(self.workers, mp_context=context, initializer=_start_worker,
-                                   initargs=(self.problem,))
+                                   initargs=(self.problem, os.getpid()))
         list(pool.map(_evaluate_chunk, [self.problem.baseline[None]] * self.workers))
         return pool
 

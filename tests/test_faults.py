@@ -233,3 +233,30 @@ def test_the_console_table_never_prints_nan():
                             "Sr": [0.0, 0.0, 0.0], "feasible": [True, True, True]})
     assert "nan" not in comparison_table(metrics).lower()
     assert "nan" not in comparison_table(metrics, condition="a staircase command").lower()
+
+
+def test_workers_exit_when_their_parent_is_killed(tmp_path):
+    script = ("import fpid, sys, time\n"
+              "from fpid.evaluate import Evaluator\n"
+              "problem = fpid.Problem(fpid.compose('paper', ['sim.duration=2']))\n"
+              "evaluator = Evaluator(problem, 2)\n"
+              "print(' '.join(str(pid) for pid in evaluator._pool._processes), flush=True)\n"
+              "time.sleep(120)\n")
+    parent = subprocess.Popen([sys.executable, "-c", script], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    workers = [int(pid) for pid in parent.stdout.readline().split()]
+    assert len(workers) == 2
+    parent.kill()  # SIGKILL: no handler of the parent runs
+    parent.wait(timeout=10)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(alive(pid) for pid in workers):
+        time.sleep(0.1)
+    assert not any(alive(pid) for pid in workers)
+
+
+def alive(pid: int) -> bool:
+    """True while a process with this pid exists and is not a zombie."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().split()[2] != "Z"
+    except FileNotFoundError:
+        return False
