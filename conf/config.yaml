@@ -16,6 +16,7 @@ debug: false     # show tracebacks for configuration errors
 progress: true   # progress bar over the optimizer's evaluations
 figures: true    # figures/*.png (false for large sweeps)
 traces: true     # traces.mcap (false for large sweeps)
+memory_limit_gb: null  # refuse a run whose signals and traces would need more (null: half this machine's RAM)
 
 hydra:
   run:

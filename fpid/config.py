@@ -1,6 +1,7 @@
 """Typed, validated settings built from a composed config; every error names its key."""
 
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -259,6 +260,28 @@ class OptimizerSettings:
         return cls(name, budget, constraints, PARSERS[name](section))
 
 
+SAMPLE_ARRAYS = 3  # command, disturbance and noise: per sample, in the parent and in every worker
+TRACE_ARRAYS = 2 * 9 * 3  # three controllers' traces of nine fields, as arrays and as DataFrames
+
+
+def memory_estimate(sim: SimSettings, workers: int) -> float:
+    """Bytes a run holds at once for its sampled signals and traces."""
+    return sim.samples * 8.0 * (SAMPLE_ARRAYS * (workers + 1) + TRACE_ARRAYS)
+
+
+def check_memory(sim: SimSettings, workers: int, limit_gb) -> None:
+    """ValueError naming sim.duration / sim.dt when the estimate exceeds memory_limit_gb (null: half the RAM)."""
+    if limit_gb is None:
+        limit = 0.5 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    else:
+        limit = number({"limit": limit_gb}, "limit", "memory_limit_gb", above=0.0) * 1e9
+    estimate = memory_estimate(sim, workers)
+    if estimate > limit:
+        raise ValueError(f"sim.duration / sim.dt: {sim.samples:,} samples need about {estimate / 1e9:.3g} GB with "
+                         f"{workers} workers, above the limit of {limit / 1e9:.3g} GB; shorten sim.duration, widen "
+                         "sim.dt, or raise memory_limit_gb on purpose")
+
+
 @dataclass(frozen=True)
 class Settings:
     """Everything one run needs, validated before any work starts."""
@@ -278,7 +301,7 @@ class Settings:
         if isinstance(cfg, Settings):
             return cfg
         cfg = _plain(cfg)
-        return cls(
+        settings = cls(
             plant=PlantSettings.parse(cfg),
             controller=ControllerSettings.parse(cfg),
             sim=SimSettings.parse(cfg),
@@ -288,3 +311,5 @@ class Settings:
             seed=number(cfg, "seed", "", minimum=0, integer=True, default=0),
             workers=number(cfg, "workers", "", minimum=1, integer=True, default=1),
         )
+        check_memory(settings.sim, settings.workers, cfg.get("memory_limit_gb"))
+        return settings

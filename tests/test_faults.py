@@ -260,3 +260,14 @@ def alive(pid: int) -> bool:
             return stat.read().split()[2] != "Z"
     except FileNotFoundError:
         return False
+
+
+def test_a_problem_too_large_for_memory_is_refused_in_one_line(tmp_path):
+    directory = tmp_path / "huge"
+    process = app("+experiment=paper", "sim.duration=1e6", f"hydra.run.dir={directory}")
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 2 and len(stderr.strip().splitlines()) == 1
+    assert "sim.duration / sim.dt" in stderr and "GB" in stderr and "memory_limit_gb" in stderr
+    assert not directory.exists()
+    with pytest.raises(ValueError, match="memory_limit_gb"):
+        Problem(fpid.compose("paper", ["sim.duration=20", "memory_limit_gb=0.001"]))
