@@ -17,6 +17,7 @@ from fpid.config import Settings, renamed_key
 from fpid.evaluate import Evaluator, WorkerError
 from fpid.optimizers.options import MULTI_OBJECTIVE
 from fpid.problem import Problem
+from fpid.provenance import RunLock, RunRecord
 from fpid.report import comparison_table, paper_condition
 from fpid.tuning import tune
 
@@ -135,12 +136,22 @@ def _raise_interrupt(signum, frame):
     raise Interrupted(signal.Signals(signum).name)
 
 
+FRESH = (".hydra", "run.log", "run.json")  # what a run folder holds before any result
+
+
 def _discard_if_fresh(directory: Path, resume: bool) -> None:
     """Remove a run dir this invocation just created when it failed before writing results."""
     if resume or not directory.is_dir():
         return
-    if all(entry.name in (".hydra", "run.log") for entry in directory.iterdir()):
+    if all(entry.name in FRESH for entry in directory.iterdir()):
         shutil.rmtree(directory, ignore_errors=True)
+
+
+def _end(record, status: str, directory: Path, keep: bool) -> None:
+    """Record how the run ended, then drop a folder that holds nothing worth keeping."""
+    if record is not None and directory.is_dir():
+        record.finish(status)
+    _discard_if_fresh(directory, keep)
 
 
 def interrupt_message(directory: Path, name: str) -> str:
@@ -159,22 +170,26 @@ def main(cfg: DictConfig) -> None:
     debug = bool(cfg.get("debug", False))
     resume = bool(cfg.get("resume", False))
     previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    record = None
     try:
         Settings.parse(cfg)
-        run(cfg, directory)
+        with RunLock(directory):
+            record = RunRecord(directory, list(HydraConfig.get().overrides.task))
+            run(cfg, directory)
+            record.finish("complete")
     except (ValueError, store.RunFileError) as error:
         if debug:
             traceback.print_exc()
         print(f"fpid: error: {error}", file=sys.stderr)
-        _discard_if_fresh(directory, resume)
+        _end(record, "failed", directory, resume)
         sys.exit(2)
     except WorkerError as error:
         print(f"fpid: error: {error}; resume with hydra.run.dir={directory} resume=true", file=sys.stderr)
+        _end(record, "failed", directory, resume=True)
         sys.exit(1)
     except (Interrupted, KeyboardInterrupt) as error:
         print(f"\nfpid: {interrupt_message(directory, str(error) or 'SIGINT')}", file=sys.stderr)
-        if not (directory / store.CHECKPOINT).is_file():
-            _discard_if_fresh(directory, resume)
+        _end(record, "interrupted", directory, resume or (directory / store.CHECKPOINT).is_file())
         sys.exit(130)
     finally:
         for sig, handler in previous.items():

@@ -85,3 +85,27 @@ def test_a_sweep_run_can_skip_figures_and_traces(tmp_path):
     run_app("+experiment=paper", *SMALL, "figures=false", "traces=false", f"hydra.run.dir={directory}")
     assert (directory / "metrics.parquet").is_file() and (directory / "history.parquet").is_file()
     assert not (directory / "traces.mcap").exists() and not (directory / "figures").exists()
+
+
+def test_run_json_says_which_code_made_the_run(run_dir):
+    record = json.loads((run_dir / "run.json").read_text())
+    assert record["status"] == "complete" and record["wall_s"] > 0
+    assert record["start"] <= record["end"]
+    assert "git_commit" in record or "package_version" in record
+    assert record["packages"]["numpy"] and record["python"].startswith("3.")
+    assert "+experiment=paper" in record["overrides"] and record["host"]
+
+
+def test_a_second_process_in_one_run_folder_is_refused_and_a_dead_ones_lock_taken_over(tmp_path):
+    import os
+
+    directory = tmp_path / "locked"
+    directory.mkdir()
+    (directory / "run.lock").write_text(str(os.getpid()))  # a live owner: this test process
+    refused = run_app("+experiment=paper", *SMALL, f"hydra.run.dir={directory}", check=False)
+    assert refused.returncode == 2 and "another fpid process" in refused.stderr
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    (directory / "run.lock").write_text(gone.stdout.strip())  # that process has exited
+    taken = run_app("+experiment=paper", *SMALL, f"hydra.run.dir={directory}")
+    assert "taking over" in taken.stderr and (directory / "metrics.parquet").is_file()
+    assert not (directory / "run.lock").exists()

@@ -1,5 +1,6 @@
 """Bad input, interrupts and resume, dying workers, damaged run files, no NaN ever."""
 
+import json
 import os
 import shutil
 import signal
@@ -99,6 +100,7 @@ def test_interrupt_then_resume_equals_an_uninterrupted_run(tmp_path, signum):
     assert "resume=true" in stderr
     assert not (directory / "params.parquet").exists()
     assert not list(directory.rglob("*.tmp"))
+    assert json.loads((directory / "run.json").read_text())["status"] == "interrupted"
     saved = store.read_checkpoint(directory)
     assert 0 < len(saved) <= 201 and all(len(batch) == 30 for batch in saved)
     if signum != signal.SIGINT:
