@@ -109,3 +109,26 @@ def test_a_second_process_in_one_run_folder_is_refused_and_a_dead_ones_lock_take
     taken = run_app("+experiment=paper", *SMALL, f"hydra.run.dir={directory}")
     assert "taking over" in taken.stderr and (directory / "metrics.parquet").is_file()
     assert not (directory / "run.lock").exists()
+
+
+def test_the_run_catalogue(run_dir, tmp_path):
+    import shutil
+
+    root = tmp_path / "root"
+    shutil.copytree(run_dir, root / "paper" / "a")
+    broken = root / "paper" / "b"
+    shutil.copytree(run_dir / ".hydra", broken / ".hydra")
+    (broken / "checkpoint.json").write_text("{}")
+    result = subprocess.run([sys.executable, "-m", "analysis.runs", str(root), "--where", "status == 'complete'"],
+                            cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert "1 of 2 runs" in result.stdout
+    table = pd.read_parquet(root / "catalog.parquet").set_index("path")
+    assert table.loc["paper/a", "status"] == "complete" and table.loc["paper/b", "status"] == "interrupted"
+    assert table.loc["paper/a", "experiment"] == "paper" and table.loc["paper/a", "optimizer"] == "pso"
+    metrics = pd.read_parquet(run_dir / "metrics.parquet").set_index("controller")
+    assert table.loc["paper/a", "pso_fuzzy_pid.ITAE"] == metrics.loc["pso_fuzzy_pid", "ITAE"]
+    assert table.loc["paper/a", "wall_s"] > 0 and table.loc["paper/a", "git_commit"]
+    bad = subprocess.run([sys.executable, "-m", "analysis.runs", str(root), "--where", "nonsense ==="], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and bad.stderr.startswith("analysis.runs: error: --where")
