@@ -146,7 +146,7 @@ def aggregate(sweep_dir) -> pd.DataFrame:
 
 def main(argv=None) -> None:
     """Command line entry point."""
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m analysis.aggregate", description=__doc__)
     parser.add_argument("sweep_dir", type=Path)
     args = parser.parse_args(argv)
     table = report_errors("analysis.aggregate", lambda: aggregate(args.sweep_dir))

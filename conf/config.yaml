@@ -26,6 +26,30 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  help:
+    app_name: fpid
+    template: |-
+      python -m fpid.run: tune a fuzzy PID depth controller (Ding & Jia) and compare it with the paper.
+
+      Examples
+        python -m fpid.run +experiment=paper                      the paper's run (make paper)
+        python -m fpid.run +experiment=paper optimizer=cmaes seed=3
+        python -m fpid.run +experiment=pareto                     a Pareto front (NSGA-II)
+        python -m fpid.run -m +experiment=paper 'seed=range(0,10)' figures=false traces=false
+        python -m fpid.run +experiment=paper hydra.run.dir=RUN resume=true   continue an interrupted run
+
+      Groups (pick with GROUP=NAME)
+      $APP_CONFIG_GROUPS
+      Main keys
+        seed, workers, resume, debug, progress, figures, traces, memory_limit_gb
+        sim.{dt, duration, step, step_time, staircase, disturbance.*}
+        controller.{kp0, ki0, kd0, ke, kec, ku, output_scales.*, u_max, derivative_filter, derivative_kick}
+        fitness.{weights.*, overshoot_tolerance, energy_tolerance, saturation_tolerance, penalty}
+        bounds.{kp0, ki0, kd0, ke, kec, ku}    optimizer.{budget, constraints, ...}    plant.deviation.*
+
+      Analysis: python -m analysis.{calibrate, aggregate, robustness, optimizers, pareto, runs, open_choices} --help
+      The composed config (--cfg job to print it):
+      $CONFIG
   callbacks:
     validate_sweep:  # every job of a sweep is validated before the first one runs
       _target_: fpid.sweep_check.ValidateSweep

@@ -25,7 +25,7 @@ def spread(timings: list[float]) -> str:
 
 def main(argv=None) -> None:
     """Print the kernel throughput and the evaluator speed-up; 1 and 2 workers are timed alternately."""
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m fpid.bench", description=__doc__)
     parser.add_argument("--particles", type=int, default=256)
     parser.add_argument("--repeats", type=int, default=11)
     args = parser.parse_args(argv)

@@ -132,3 +132,15 @@ def test_the_run_catalogue(run_dir, tmp_path):
     bad = subprocess.run([sys.executable, "-m", "analysis.runs", str(root), "--where", "nonsense ==="], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and bad.stderr.startswith("analysis.runs: error: --where")
+
+
+@pytest.mark.parametrize("command, expected", [
+    (["fpid.run", "--help"], ["Examples", "optimizer: cmaes, de, ga, nsga2, pso, random, tpe", "bounds.{kp0"]),
+    (["analysis.aggregate", "--help"], ["usage: python -m analysis.aggregate"]),
+    (["analysis.runs", "--help"], ["usage: python -m analysis.runs", "--where"]),
+])
+def test_help_pages_name_the_real_commands(command, expected):
+    result = subprocess.run([sys.executable, "-m", *command], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0
+    for text in expected:
+        assert text in result.stdout, text
