@@ -80,6 +80,9 @@ class Evaluator:
         chunks = [chunk for chunk in np.array_split(X[order], self.workers) if chunk.shape[0]]
         results, failed = self._attempt(chunks)
         if failed is not None:
+            warnings.warn(f"a worker died while evaluating chunk {failed} of {len(chunks)}; the pool was replaced and "
+                          "the batch runs again (a second death in the same batch is an error)", RuntimeWarning,
+                          stacklevel=2)
             self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = self._start()
             results, failed = self._attempt(chunks)

@@ -133,7 +133,8 @@ def test_a_killed_worker_is_replaced_and_results_are_unchanged(problem):
         victim = next(iter(evaluator._pool._processes.values()))
         os.kill(victim.pid, signal.SIGKILL)
         victim.join(timeout=10)
-        np.testing.assert_array_equal(evaluator(X), problem.raw_metrics(X))
+        with pytest.warns(RuntimeWarning, match="pool was replaced"):
+            np.testing.assert_array_equal(evaluator(X), problem.raw_metrics(X))
 
 
 class Fragile(Problem):
@@ -153,7 +154,7 @@ def test_a_worker_dying_twice_is_a_clear_error_not_a_hang(paper_cfg):
     X = np.tile(fragile.baseline, (6, 1))
     X[3, 0] = -777.0
     evaluator = Evaluator(fragile, 2)
-    with pytest.raises(WorkerError, match=r"chunk \d of 2"):
+    with pytest.raises(WorkerError, match=r"chunk \d of 2"), pytest.warns(RuntimeWarning, match="replaced"):
         evaluator(X)
     evaluator.close()
 
