@@ -1,6 +1,8 @@
 """python -m analysis.aggregate SWEEP_DIR: seeds and sweeps -> aggregate.parquet, figures, report.md."""
 
 import argparse
+import json
+import sys
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -16,25 +18,36 @@ from analysis.common import (
     run_overrides,
     write_text,
 )
+from analysis.runs import status_of
 from fpid import store
 from fpid.figures import save
 from fpid.problem import METRIC_COLUMNS, METRIC_NAMES
 from fpid.config import Settings
 from fpid.report import PAPER, paper_condition
 
+DEFAULT = "(not set)"  # the label of a swept key a run did not override
 IGNORED_KEYS = ("seed", "resume", "workers", "progress", "debug", "figures", "traces")  # never change a result
 
 
 def collect(sweep_dir) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
     """Long metrics (one row per run, controller, metric), best-J curves, and the swept keys."""
     runs = find_runs(sweep_dir)
+    for job in sorted(path.parent.parent for path in Path(sweep_dir).rglob(".hydra/config.yaml")):
+        if job not in runs:  # a job that left no results: name it rather than drop it silently
+            record = json.loads((job / "run.json").read_text()) if (job / "run.json").is_file() else {}
+            print(f"analysis.aggregate: {job}: no metrics.parquet ({status_of(job, record)}); left out",
+                  file=sys.stderr)
     overrides = [run_overrides(run) for run in runs]
     keys = sorted({key for pairs in overrides for key in pairs})
     swept = [key for key in keys if not key.startswith("hydra") and key not in IGNORED_KEYS
              and len({pairs.get(key) for pairs in overrides}) > 1]
+    values = {key: [parse_value(pairs[key]) if key in pairs else DEFAULT for pairs in overrides] for key in swept}
+    for key, column in values.items():  # a key some runs do not set, or that is not a number: text throughout
+        if not all(isinstance(value, float) for value in column):
+            values[key] = [str(value) for value in column]
     long_rows, curves = [], []
-    for run, pairs in zip(runs, overrides):
-        labels = {key: parse_value(pairs.get(key, "")) for key in swept}
+    for index, (run, pairs) in enumerate(zip(runs, overrides)):
+        labels = {key: values[key][index] for key in swept}
         seed = parse_value(pairs.get("seed", "0"))
         comparable = is_paper_condition(run)
         metrics = store.read_table(run / "metrics.parquet")

@@ -179,3 +179,24 @@ def test_robustness_on_a_sweep_folder_says_so(tmp_path, one_run):
     shutil.copytree(one_run, tmp_path / "sweep" / "0", ignore=shutil.ignore_patterns("robustness"))
     result = robustness_command(tmp_path / "sweep")
     assert result.returncode == 2 and "a sweep folder of 1 runs" in result.stderr
+
+
+def test_aggregate_over_two_different_sweeps_groups_each(tmp_path):
+    fake_run(tmp_path / "a" / "0", ["seed=0", "sim.step=2"], 0.5, 1.0)
+    fake_run(tmp_path / "a" / "1", ["seed=0", "sim.step=3"], 0.6, 1.0)
+    fake_run(tmp_path / "b" / "0", ["seed=0", "plant.deviation.gain=-0.2"], 0.7, 1.0)
+    table = aggregate(tmp_path)
+    tuned = table[(table.controller == "pso_fuzzy_pid") & (table.metric == "ITAE")]
+    assert len(tuned) == 3 and sorted(tuned["mean"]) == [0.5, 0.6, 0.7]
+    assert set(tuned["sim.step"]) == {"2.0", "3.0", "(not set)"}
+    assert pd.read_parquet(tmp_path / "aggregate.parquet").shape[0] == len(table)
+
+
+def test_aggregate_names_jobs_that_left_no_results(tmp_path, capsys):
+    fake_run(tmp_path / "0", ["seed=0"], 0.5, 1.0)
+    fake_run(tmp_path / "1", ["seed=1"], 0.6, 1.0)
+    (tmp_path / "2" / ".hydra").mkdir(parents=True)
+    (tmp_path / "2" / ".hydra" / "config.yaml").write_text("seed: 2\n")
+    (tmp_path / "2" / "checkpoint.json").write_text("{}")
+    aggregate(tmp_path)
+    assert "2: no metrics.parquet (interrupted); left out" in capsys.readouterr().err
