@@ -74,14 +74,32 @@ def surfaces_figure():
     return figure
 
 
-def write_figures(directory: Path, traces: dict[str, pd.DataFrame], history: pd.DataFrame) -> None:
+def control_figure(traces: dict[str, pd.DataFrame], u_max: float):
+    """Rudder command over the whole run and around the first command change, with the limits +-u_max."""
+    figure, (whole, zoom) = plt.subplots(1, 2, figsize=(13, 4), gridspec_kw={"width_ratios": [3, 2]})
+    first = next(iter(traces.values()))
+    changes = np.flatnonzero(np.diff(first.r.to_numpy(), prepend=0.0))
+    start = float(first.t.iloc[changes[0]]) if changes.size else 0.0
+    for axis in (whole, zoom):
+        for name, frame in traces.items():
+            axis.plot(frame.t, frame.u, label=LABELS.get(name, name), lw=1.0)
+        for limit in (u_max, -u_max):
+            axis.axhline(limit, color="k", ls="--", lw=0.8)
+        axis.set(xlabel="t (s)", ylabel="rudder command u (rudder units)")
+        axis.grid(alpha=0.3)
+    zoom.set_xlim(max(0.0, start - 0.05), start + 1.5)
+    whole.set_title(f"Control input (dashed: the limits ±{u_max:g})")
+    zoom.set_title(f"The first 1.5 s after the command change at t = {start:g} s")
+    whole.legend(fontsize=8)
+    figure.tight_layout()
+    return figure
+
+
+def write_figures(directory: Path, traces: dict[str, pd.DataFrame], history: pd.DataFrame, u_max: float) -> None:
     """All run figures into directory/figures/."""
     folder = Path(directory) / "figures"
-    duration = float(next(iter(traces.values())).t.iloc[-1])
-    until = min(duration, 5.0)
-    save(traces_figure(traces, "z", "depth z (m)", "Depth step response", until), folder / "step_response.png")
-    control = traces_figure(traces, "u", "rudder command u", "Control input", min(duration, 2.0))
-    save(control, folder / "control_input.png")
+    save(traces_figure(traces, "z", "depth z (m)", "Depth step response", None), folder / "step_response.png")
+    save(control_figure(traces, u_max), folder / "control_input.png")
     save(convergence_figure(history), folder / "convergence.png")
     save(membership_figure(), folder / "membership.png")
     save(surfaces_figure(), folder / "surfaces.png")

@@ -124,7 +124,7 @@ def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
         if cfg.get("figures", True):
             from fpid import figures  # matplotlib: only when figures are drawn
 
-            figures.write_figures(directory, traces, result.history)
+            figures.write_figures(directory, traces, result.history, problem.settings.controller.u_max)
     store.write_table(params, directory / "params.parquet")
     store.write_table(metrics, directory / "metrics.parquet")
     print(comparison_table(metrics, params, paper_condition(problem.settings)))
