@@ -20,7 +20,7 @@ from analysis.common import (
 )
 from analysis.runs import status_of
 from fpid import store
-from fpid.figures import save
+from fpid.figures import UNITS, save
 from fpid.problem import METRIC_COLUMNS, METRIC_NAMES
 from fpid.config import Settings
 from fpid.report import PAPER, paper_condition
@@ -57,8 +57,9 @@ def collect(sweep_dir) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
                                   "metric": metric, "value": float(getattr(row, metric)),
                                   "paper_condition": comparable})
         history = store.read_table(run / "history.parquet")
-        best = history.groupby("iteration").J.min().cummin()
-        curves.append(pd.DataFrame({**labels, "run": run.name, "iteration": best.index, "best_J": best.to_numpy()}))
+        best = history.J.cummin().to_numpy()
+        curves.append(pd.DataFrame({**labels, "run": str(run), "evaluation": np.arange(1, best.size + 1),
+                                    "best_J": best}))
     return pd.DataFrame(long_rows), pd.concat(curves, ignore_index=True), swept
 
 
@@ -80,34 +81,51 @@ def summarise(long: pd.DataFrame, swept: list[str]) -> pd.DataFrame:
     return table[["controller", "metric", "mean", "std", "min", "max", "n"] + swept]
 
 
-def strip_figure(long: pd.DataFrame):
-    """Each metric per controller across runs (points) with the mean (bar)."""
+def condition_labels(frame: pd.DataFrame, swept: list[str]) -> pd.Series:
+    """One label per row naming its swept values ('all runs' when nothing is swept)."""
+    if not swept:
+        return pd.Series("all runs", index=frame.index)
+    return frame[swept].astype(str).apply(lambda row: ", ".join(f"{k}={v}" for k, v in zip(swept, row)), axis=1)
+
+
+def strip_figure(long: pd.DataFrame, swept: list[str]):
+    """Each metric per controller and condition across runs (points) with the mean (bar); conditions never pooled."""
     metrics = list(METRIC_COLUMNS)
+    long = long.assign(condition=condition_labels(long, swept))
+    conditions = list(dict.fromkeys(long.condition))
     controllers = list(dict.fromkeys(long.controller))
-    figure, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.6))
+    rows = len(conditions)
+    figure, axes = plt.subplots(rows, len(metrics), figsize=(3.2 * len(metrics), 3.0 * rows), squeeze=False)
     rng = np.random.default_rng(0)
-    for axis, metric in zip(axes, metrics):
-        for index, controller in enumerate(controllers):
-            values = long[(long.metric == metric) & (long.controller == controller)].value.to_numpy()
-            axis.scatter(index + rng.uniform(-0.12, 0.12, values.size), values, s=14, alpha=0.7)
-            axis.hlines(values.mean(), index - 0.3, index + 0.3, color="k")
-        axis.set_xticks(range(len(controllers)), [c.replace("_", "\n") for c in controllers], fontsize=8)
-        axis.set_title(metric)
-        axis.grid(alpha=0.3)
+    for r, condition in enumerate(conditions):
+        for axis, metric in zip(axes[r], metrics):
+            for index, controller in enumerate(controllers):
+                picked = long[(long.metric == metric) & (long.controller == controller) & (long.condition == condition)]
+                values = picked.value.to_numpy()
+                axis.scatter(index + rng.uniform(-0.12, 0.12, values.size), values, s=14, alpha=0.7)
+                if values.size:
+                    axis.hlines(values.mean(), index - 0.3, index + 0.3, color="k")
+            axis.set_xticks(range(len(controllers)), [c.replace("_", "\n") for c in controllers], fontsize=8)
+            axis.set_ylabel(UNITS[metric], fontsize=8)
+            axis.grid(alpha=0.3)
+        axes[r, 0].set_title(condition, fontsize=9, loc="left")
     figure.tight_layout()
     return figure
 
 
-def convergence_band_figure(curves: pd.DataFrame):
-    """Best J per iteration: mean with a min-max band across runs."""
-    by_iteration = curves.groupby("iteration").best_J
-    mean, low, high = by_iteration.mean(), by_iteration.min(), by_iteration.max()
+def convergence_band_figure(curves: pd.DataFrame, swept: list[str]):
+    """Best J against evaluations: mean with a min-max band across runs, one band per condition."""
+    curves = curves.assign(condition=condition_labels(curves, swept))
     figure, axis = plt.subplots(figsize=(7, 4))
-    axis.fill_between(mean.index, low, high, alpha=0.3, label="min-max across runs")
-    axis.plot(mean.index, mean, label="mean")
-    axis.set(xlabel="iteration", ylabel="best J", title=f"PSO convergence ({curves.run.nunique()} runs)")
+    for condition, group in curves.groupby("condition", sort=False):
+        by_step = group.groupby("evaluation").best_J
+        mean, low, high = by_step.mean(), by_step.min(), by_step.max()
+        axis.fill_between(mean.index, low, high, alpha=0.25)
+        axis.plot(mean.index, mean, label=f"{condition} ({group.run.nunique()} runs)")
+    axis.set(xlabel="closed-loop evaluations", ylabel="best J (eq. 7, each condition's own baseline)",
+             title="Convergence: mean and min-max across runs")
     axis.grid(alpha=0.3)
-    axis.legend()
+    axis.legend(fontsize=7)
     return figure
 
 
@@ -146,8 +164,8 @@ def aggregate(sweep_dir) -> pd.DataFrame:
     long, curves, swept = collect(sweep_dir)
     table = summarise(long, swept)
     store.write_table(table, sweep_dir / "aggregate.parquet")
-    save(strip_figure(long), sweep_dir / "metrics_across_runs.png")
-    save(convergence_band_figure(curves), sweep_dir / "convergence_band.png")
+    save(strip_figure(long, swept), sweep_dir / "metrics_across_runs.png")
+    save(convergence_band_figure(curves, swept), sweep_dir / "convergence_band.png")
     if swept:
         flags = long.groupby(swept, sort=False).paper_condition.all().items()
         comparable = {key if isinstance(key, tuple) else (key,): bool(flag) for key, flag in flags}

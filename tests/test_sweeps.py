@@ -200,3 +200,14 @@ def test_aggregate_names_jobs_that_left_no_results(tmp_path, capsys):
     (tmp_path / "2" / "checkpoint.json").write_text("{}")
     aggregate(tmp_path)
     assert "2: no metrics.parquet (interrupted); left out" in capsys.readouterr().err
+
+
+def test_aggregate_figures_never_pool_conditions(tmp_path):
+    from analysis.aggregate import collect, convergence_band_figure, strip_figure
+
+    for job, step in enumerate((2, 2, 3)):
+        fake_run(tmp_path / str(job), [f"seed={job}", f"sim.step={step}"], 0.5 + job, 1.0)
+    long, curves, swept = collect(tmp_path)
+    assert len(strip_figure(long, swept).axes) == 2 * 5  # a row of five metrics per condition
+    labels = [line.get_label() for line in convergence_band_figure(curves, swept).axes[0].get_lines()]
+    assert labels == ["sim.step=2.0 (2 runs)", "sim.step=3.0 (1 runs)"]
