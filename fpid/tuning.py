@@ -15,6 +15,7 @@ from fpid.config import PARAMETER_NAMES
 from fpid.evaluate import Evaluator
 from fpid.optimizers import make_optimizer
 from fpid.problem import Problem
+from fpid.pso import rank
 
 
 @dataclass
@@ -50,10 +51,8 @@ def settings_digest(problem: Problem) -> str:
 
 
 def best_row(history: pd.DataFrame, constraints: str) -> int:
-    """Index of the best evaluation: lowest J, or feasibility first (lowest violation, then J); earliest on ties."""
-    if constraints == "penalty":
-        return int(np.argmin(history.J.to_numpy()))
-    return int(np.lexsort((history.evaluation.to_numpy(), history.J.to_numpy(), history.violation.to_numpy()))[0])
+    """Position of the best evaluation by the constraint rule (the swarm's own ranking); earliest on ties."""
+    return int(rank(history.J.to_numpy(), history.violation.to_numpy(), constraints)[0])
 
 
 def replay(optimizer, frames: list[pd.DataFrame], name: str) -> None:
