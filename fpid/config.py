@@ -13,6 +13,9 @@ from fpid.plant import check_transfer_function, deviate
 PARAMETER_NAMES = ("kp0", "ki0", "kd0", "ke", "kec", "ku")
 SETTLING_SHARE = 0.2  # the final command must hold over at least this share of the simulation
 WEIGHT_NAMES = ("itae", "energy", "overshoot", "settling_time", "saturation")
+ANTI_WINDUP = ("conditional", "back_calculation")
+AGGREGATES = ("mean", "worst", "cvar")
+SCENARIO_KEYS = ("step", "disturbance")  # besides the plant's deviation names
 
 
 RENAMED = (  # old key (or prefix) -> where it lives now; an old override fails with this line
@@ -95,13 +98,17 @@ class PlantSettings:
 
 @dataclass(frozen=True)
 class ControllerSettings:
-    """Fuzzy PID law: base point, output scales, saturation (rudder units), derivative filter (s)."""
+    """Fuzzy PID law: base point, output scales, saturation (rudder units), filter (s), command shaping, anti-windup."""
 
     baseline: np.ndarray
     output_scales: np.ndarray
     u_max: float
     derivative_filter: float
     derivative_kick: bool
+    command_rate: float | None = None  # m/s, rate limit on the depth command; None: off
+    prefilter: float | None = None  # s, first-order reference prefilter time constant; None: off
+    anti_windup: str = "conditional"
+    tracking_time: float = 1.0  # s, back-calculation tracking time
 
     @classmethod
     def parse(cls, cfg: Mapping) -> "ControllerSettings":
@@ -110,12 +117,20 @@ class ControllerSettings:
         baseline = np.array([number(section, name, "controller") for name in PARAMETER_NAMES])
         scales_section = _section(section, "controller.output_scales")
         scales = np.array([number(scales_section, k, "controller.output_scales") for k in ("kp", "ki", "kd")])
+        anti_windup = section.get("anti_windup", "conditional")
+        if anti_windup not in ANTI_WINDUP:
+            raise ValueError(f"controller.anti_windup: expected one of {', '.join(ANTI_WINDUP)}, got {anti_windup!r}")
+        optional = {key: None if section.get(key) is None else number(section, key, "controller", above=0.0)
+                    for key in ("command_rate", "prefilter")}
         return cls(
             baseline=baseline,
             output_scales=scales,
             u_max=number(section, "u_max", "controller", above=0.0),
             derivative_filter=number(section, "derivative_filter", "controller", minimum=0.0),
             derivative_kick=bool(section.get("derivative_kick", False)),
+            anti_windup=anti_windup,
+            tracking_time=number(section, "tracking_time", "controller", above=0.0, default=1.0),
+            **optional,
         )
 
 
@@ -193,6 +208,9 @@ class FitnessSettings:
     saturation_fraction: float
     settling_time_scale: float | None
     divergence_penalty: float
+    scenarios: tuple = ()  # dicts of plant deviations, step (m) and disturbance amplitude, beside the run's own
+    aggregate: str = "mean"
+    cvar_alpha: float = 0.2  # cvar: the mean over the worst alpha share of the scenarios
 
     @classmethod
     def parse(cls, cfg: Mapping) -> "FitnessSettings":
@@ -205,6 +223,12 @@ class FitnessSettings:
         weights = {name: number(weights_section, name, "fitness.weights", minimum=0.0) for name in WEIGHT_NAMES}
         saturation_tolerance = section.get("saturation_tolerance")
         scale = section.get("settling_time_scale")
+        aggregate = section.get("aggregate", "mean")
+        if aggregate not in AGGREGATES:
+            raise ValueError(f"fitness.aggregate: expected one of {', '.join(AGGREGATES)}, got {aggregate!r}")
+        alpha = number(section, "cvar_alpha", "fitness", above=0.0, default=0.2)
+        if alpha > 1.0:
+            raise ValueError(f"fitness.cvar_alpha: expected a share in (0, 1], got {alpha:g}")
         return cls(
             weights=weights,
             overshoot_tolerance=number(section, "overshoot_tolerance", "fitness", minimum=0.0),
@@ -217,7 +241,39 @@ class FitnessSettings:
             saturation_fraction=number(section, "saturation_fraction", "fitness", above=0.0),
             settling_time_scale=None if scale is None else number(section, "settling_time_scale", "fitness", above=0.0),
             divergence_penalty=number(section, "divergence_penalty", "fitness", above=0.0),
+            scenarios=parse_scenarios(section.get("scenarios") or [], cfg),
+            aggregate=aggregate,
+            cvar_alpha=alpha,
         )
+
+
+def parse_scenarios(entries, cfg: Mapping) -> tuple:
+    """fitness.scenarios as dicts of floats; ValueError naming fitness.scenarios[i].KEY."""
+    from fpid.plant import deviation_names
+
+    known = (*deviation_names(_section(cfg, "plant").get("den")), *SCENARIO_KEYS)
+    if not isinstance(entries, (list, tuple)):
+        raise ValueError(f"fitness.scenarios: expected a list of mappings, got {entries!r}")
+    scenarios = []
+    for index, entry in enumerate(entries):
+        path = f"fitness.scenarios[{index}]"
+        if not isinstance(entry, Mapping):
+            raise ValueError(f"{path}: expected a mapping of {', '.join(known)}, got {entry!r}")
+        unknown = [key for key in entry if key not in known]
+        if unknown:
+            raise ValueError(f"{path}.{unknown[0]}: unknown; expected one of {', '.join(known)}")
+        scenario = {key: number(entry, key, path) for key in entry}
+        if scenario.get("step", 1.0) == 0.0:
+            raise ValueError(f"{path}.step: expected a non-zero depth command (m), got 0")
+        if scenario.get("disturbance", 0.0) < 0.0:
+            raise ValueError(f"{path}.disturbance: expected an amplitude >= 0, got {scenario['disturbance']:g}")
+        for key in known[:-len(SCENARIO_KEYS)]:
+            if key in scenario and scenario[key] <= -1.0:
+                raise ValueError(f"{path}.{key}: expected a fraction > -1, got {scenario[key]:g}")
+        scenarios.append(scenario)
+    if scenarios and _section(cfg, "sim").get("staircase") and any("step" in s for s in scenarios):
+        raise ValueError("fitness.scenarios: a scenario's step replaces sim.step; it cannot be used with sim.staircase")
+    return tuple(scenarios)
 
 
 def parse_bounds(cfg: Mapping) -> np.ndarray:

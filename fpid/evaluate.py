@@ -90,7 +90,7 @@ class Evaluator:
             self.close()
             raise WorkerError(f"a worker died twice while evaluating chunk {failed} of {len(chunks)} "
                               f"({chunks[failed].shape[0]} particles); out of memory or killed?")
-        metrics = np.empty((X.shape[0], results[0].shape[1]))
+        metrics = np.empty((X.shape[0], *results[0].shape[1:]))
         metrics[order] = np.concatenate(results)
         return metrics
 

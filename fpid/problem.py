@@ -1,17 +1,20 @@
-"""Problem: theta (n, 6) -> closed-loop metrics -> eq. 7 fitness and constraint violation."""
+"""Problem: theta (n, 6) -> closed-loop metrics in every scenario -> eq. 7 fitness and constraint violation."""
+
+import dataclasses
 
 import numpy as np
 import pandas as pd
 
 from fpid import signals
-from fpid.config import PARAMETER_NAMES, Settings
+from fpid.config import PARAMETER_NAMES, SCENARIO_KEYS, Settings
 from fpid.fuzzy import SLOT_TABLE
 from fpid.kernel import METRICS, TRACE_FIELDS, closed_loop
-from fpid.plant import discretise
+from fpid.plant import deviate, discretise
 
 METRIC_COLUMNS = METRICS[:5]  # ITAE, Ts, OS, Eu, Sr: the paper's five
 METRIC_NAMES = METRIC_COLUMNS + ("TV",)  # with rudder travel
 FEASIBILITY_EPSILON = 1e-12
+UNSTABLE_VIOLATION = 1.0  # constraint violation of a response that is not stable (unsettled or oscillating)
 
 
 def check_theta(X, width: int = len(PARAMETER_NAMES)) -> np.ndarray:
@@ -24,6 +27,23 @@ def check_theta(X, width: int = len(PARAMETER_NAMES)) -> np.ndarray:
     if not np.all(np.isfinite(X)):
         raise ValueError("theta: every parameter must be finite")
     return np.ascontiguousarray(X)
+
+
+def aggregate(values: np.ndarray, mode: str, alpha: float = 0.2) -> np.ndarray:
+    """Per row of values (n, S): the mean, the worst (largest), or CVaR, the mean over the worst alpha share.
+
+    CVaR weighs the floor(alpha S) largest values fully and the next one by the remaining fraction
+    (Rockafellar and Uryasev's discrete form), so alpha = 1 is the mean and alpha <= 1 / S the worst.
+    """
+    values = np.asarray(values, dtype=float)
+    if mode == "mean":
+        return values.mean(axis=1)
+    if mode == "worst":
+        return values.max(axis=1)
+    ordered = -np.sort(-values, axis=1)
+    share = alpha * values.shape[1]
+    weights = np.clip(share - np.arange(values.shape[1]), 0.0, 1.0)
+    return ordered @ weights / weights.sum()
 
 
 class Problem:
@@ -42,53 +62,114 @@ class Problem:
         self.baseline = s.controller.baseline.copy()
         self.bounds = s.bounds.copy()
         self._evaluator = None
+        self._build_conditions()
         base = self.raw_metrics(self.baseline)[0]
-        if base[5]:
-            raise ValueError("controller: the baseline fuzzy PID diverges; "
-                             "fitness normalisation needs a stable baseline")
-        self.baseline_metrics = {**dict(zip(METRIC_COLUMNS, base[:5])), "TV": base[6]}
+        for index, row in enumerate(base):
+            if row[5]:
+                where = "" if index == 0 else f" in fitness.scenarios[{self.scenario_index.index(index)}]"
+                raise ValueError(f"controller: the baseline fuzzy PID diverges{where}; "
+                                 "fitness normalisation needs a stable baseline")
+        self.condition_baselines = base
+        self.baseline_metrics = {**dict(zip(METRIC_COLUMNS, base[0, :5])), "TV": base[0, 6]}
 
-    def _run(self, X: np.ndarray, traces: np.ndarray) -> np.ndarray:
-        """Kernel call for X (n, 6); fills traces when its first axis is n."""
+    def _build_conditions(self) -> None:
+        """Stacked plants, commands, references and disturbances: the run's own condition, then each new scenario."""
         s = self.settings
-        metrics = np.zeros((X.shape[0], len(METRICS)))
+        plants, references, disturbances = [self.plant], [self.reference], [self.disturbance]
+        keys = [None]  # condition 0 is the run's own, matched by `nominal`
+        self.scenario_index = []  # fitness.scenarios[i] -> its condition (0: the run's own)
+        for scenario in s.fitness.scenarios:
+            deviation = {k: v for k, v in scenario.items() if k not in SCENARIO_KEYS and v != 0.0}
+            sim = dataclasses.replace(s.sim, step=scenario.get("step", s.sim.step),
+                                      disturbance_amplitude=scenario.get("disturbance", s.sim.disturbance_amplitude))
+            key = (tuple(sorted(deviation.items())), sim.step, sim.disturbance_amplitude)
+            nominal = (deviation == {} and sim.step == s.sim.step
+                       and sim.disturbance_amplitude == s.sim.disturbance_amplitude)
+            if nominal or key in keys:
+                self.scenario_index.append(0 if nominal else keys.index(key))
+                continue
+            self.scenario_index.append(len(keys))
+            keys.append(key)
+            plants.append(discretise(*deviate(s.plant.num, s.plant.den, deviation), s.sim.dt))
+            references.append(signals.reference(sim))
+            disturbances.append(signals.disturbance(sim))
+        self.A = np.ascontiguousarray(np.stack([plant.A for plant in plants]))
+        self.B = np.ascontiguousarray(np.stack([plant.B for plant in plants]))
+        self.C = np.ascontiguousarray(np.stack([plant.C for plant in plants]))
+        self.references = np.ascontiguousarray(np.stack(references))
+        self.commands = np.ascontiguousarray(np.stack([signals.shaped_command(r, s.sim.dt, s.controller)
+                                                       for r in references]))
+        self.disturbances = np.ascontiguousarray(np.stack(disturbances))
+
+    @property
+    def conditions(self) -> int:
+        """Distinct conditions the kernel simulates per candidate (the run's own first)."""
+        return self.references.shape[0]
+
+    def _run(self, X: np.ndarray, traces: np.ndarray, conditions: int | None = None) -> np.ndarray:
+        """Kernel call for X (n, 6) over the first `conditions` (all); fills traces (condition 0) when its first axis is n."""
+        s = self.settings
+        c = s.controller
+        used = slice(0, conditions or self.conditions)
+        metrics = np.zeros((X.shape[0], used.stop, len(METRICS)))
         closed_loop(
-            X, self.plant.A, self.plant.B, self.plant.C, SLOT_TABLE, s.controller.output_scales, s.sim.dt,
-            s.controller.u_max, s.controller.derivative_filter, s.fitness.saturation_fraction,
-            s.fitness.settling_band, s.controller.derivative_kick, self.reference, self.disturbance,
-            self.noise, metrics, traces,
+            X, self.A[used], self.B[used], self.C[used], SLOT_TABLE, c.output_scales, s.sim.dt, c.u_max,
+            c.derivative_filter, s.fitness.saturation_fraction, s.fitness.settling_band, c.derivative_kick,
+            c.anti_windup == "back_calculation", c.tracking_time, self.commands[used], self.references[used],
+            self.disturbances[used], self.noise, metrics, traces,
         )
         return metrics
 
     def raw_metrics(self, X) -> np.ndarray:
-        """Kernel metrics (n, 6): ITAE, Ts, OS, Eu, Sr, diverged, in one process."""
+        """Kernel metrics (n, conditions, 8): ITAE, Ts, OS, Eu, Sr, diverged, TV, stable, in one process."""
         return self._run(check_theta(X), np.zeros((0, 0, len(TRACE_FIELDS))))
 
-    def score(self, raw: np.ndarray) -> pd.DataFrame:
-        """Eq. 7 fitness J, its unpenalised objective, constraint violation and feasibility for raw metrics (n, 6)."""
+    def _eq7(self, raw: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Objective, violation and divergence of raw metrics (n, 8) against one condition's baseline row (8,)."""
         f = self.settings.fitness
         w = f.weights
-        base = self.baseline_metrics
-        itae, settling, overshoot, energy, saturation, diverged = raw[:, :6].T
-        settling_scale = f.settling_time_scale or base["Ts"]
-        violation = np.maximum(0.0, energy / base["Eu"] - 1.0 - f.energy_tolerance)
+        itae, settling, overshoot, energy, saturation, diverged, _, stable = raw.T
+        settling_scale = f.settling_time_scale or base[1]
+        violation = np.maximum(0.0, energy / base[3] - 1.0 - f.energy_tolerance)
         if f.saturation_tolerance is not None:
-            violation += np.maximum(0.0, saturation - base["Sr"] - f.saturation_tolerance)
+            violation += np.maximum(0.0, saturation - base[4] - f.saturation_tolerance)
         violation[violation < FEASIBILITY_EPSILON] = 0.0
+        violation += np.where(stable > 0, 0.0, UNSTABLE_VIOLATION)
         objective = (
-            w["itae"] * itae / base["ITAE"]
-            + w["energy"] * energy / base["Eu"]
+            w["itae"] * itae / base[0]
+            + w["energy"] * energy / base[3]
             + w["overshoot"] * np.maximum(0.0, overshoot - f.overshoot_tolerance)
             + w["settling_time"] * settling / settling_scale
             + w["saturation"] * saturation
         )
+        return objective, violation, diverged > 0
+
+    def score(self, raw: np.ndarray) -> pd.DataFrame:
+        """Eq. 7 fitness J, objective, violation and feasibility for raw metrics (n, conditions, 8) or (n, 8).
+
+        Without fitness.scenarios J is the run's own condition's. With them, each scenario is normalised by the
+        baseline under it, the objectives are aggregated (mean, worst or cvar), and the violations summed over
+        the scenarios; the metric columns stay the run's own condition's.
+        """
+        f = self.settings.fitness
+        raw = raw[:, None, :] if raw.ndim == 2 else raw
+        if self.scenario_index:
+            parts = [self._eq7(raw[:, c], self.condition_baselines[c]) for c in self.scenario_index]
+            objective = aggregate(np.column_stack([p[0] for p in parts]), f.aggregate, f.cvar_alpha)
+            violation = np.sum([p[1] for p in parts], axis=0)
+            diverged = np.any([p[2] for p in parts], axis=0)
+        else:
+            objective, violation, diverged = self._eq7(raw[:, 0], self.condition_baselines[0])
         fitness = objective + f.penalty * violation
-        diverged = diverged > 0
         fitness = np.where(diverged, f.divergence_penalty, np.minimum(fitness, f.divergence_penalty))
         objective = np.where(diverged, f.divergence_penalty, np.minimum(objective, f.divergence_penalty))
         violation = np.where(diverged, f.divergence_penalty, violation)
-        frame = pd.DataFrame(raw[:, :5], columns=list(METRIC_COLUMNS))
-        frame["TV"] = raw[:, 6]
+        own = raw[:, 0]
+        frame = pd.DataFrame(own[:, :5], columns=list(METRIC_COLUMNS))
+        frame["TV"] = own[:, 6]
+        frame["stable"] = own[:, 7] > 0
+        if self.scenario_index:
+            frame["scenarios_stable"] = np.mean(raw[:, self.scenario_index, 7] > 0, axis=1)
         frame["J"] = fitness
         frame["violation"] = violation
         frame["feasible"] = violation == 0.0
@@ -125,7 +206,7 @@ class Problem:
         if X.shape[0] != 1:
             raise ValueError(f"theta: simulate takes one parameter vector, got {X.shape[0]}")
         traces = np.zeros((1, self.settings.sim.samples, len(TRACE_FIELDS)))
-        self._run(X, traces)
+        self._run(X, traces, conditions=1)
         return pd.DataFrame(traces[0], columns=list(TRACE_FIELDS))
 
     def close(self) -> None:

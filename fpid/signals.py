@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from fpid.config import SimSettings
+from fpid.config import ControllerSettings, SimSettings
 
 
 def random_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -38,3 +38,23 @@ def noise(sim: SimSettings, generator: np.random.Generator) -> np.ndarray:
     if sim.noise_std == 0.0:
         return np.zeros(sim.samples)
     return generator.normal(0.0, sim.noise_std, sim.samples)
+
+
+def shaped_command(reference_: np.ndarray, dt: float, controller: ControllerSettings) -> np.ndarray:
+    """The command the controller tracks (m): reference rate-limited to command_rate, then first-order prefiltered.
+
+    Rate limit: c_k = c_k-1 + clip(r_k - c_k-1, +-rate dt) from c = 0 at rest, as Simulink's Rate Limiter.
+    Prefilter: exact zero-order-hold sampling of 1 / (T s + 1): y_k+1 = a y_k + (1 - a) c_k, a = exp(-dt / T).
+    """
+    command = np.array(reference_, dtype=float)
+    if controller.command_rate is not None:
+        limit, previous = controller.command_rate * dt, 0.0
+        for k, value in enumerate(command):
+            previous += min(max(value - previous, -limit), limit)
+            command[k] = previous
+    if controller.prefilter is not None:
+        decay, state = np.exp(-dt / controller.prefilter), 0.0
+        for k, value in enumerate(command):
+            command[k] = state
+            state = decay * state + (1.0 - decay) * value
+    return command

@@ -12,7 +12,7 @@ def test_api_shapes(problem):
     np.testing.assert_array_equal(problem.baseline[:3], [300, 0.5, 35])
     assert problem.bounds.shape == (6, 2) and np.all(problem.bounds[:, 0] <= problem.bounds[:, 1])
     frame = problem.evaluate(np.tile(problem.baseline, (3, 1)))
-    assert list(frame.columns[:8]) == ["ITAE", "Ts", "OS", "Eu", "Sr", "TV", "J", "violation"]
+    assert list(frame.columns[:9]) == ["ITAE", "Ts", "OS", "Eu", "Sr", "TV", "stable", "J", "violation"]
     assert "feasible" in frame and len(frame) == 3
     trace = problem.simulate(problem.baseline)
     assert list(trace.columns) == ["t", "r", "z", "e", "ec", "u", "kp", "ki", "kd"]
@@ -44,7 +44,7 @@ def test_fitness_on_hand_computed_cases(problem, factors):
     b = problem.baseline_metrics
     itae, ts, os, eu, sr = b["ITAE"] * factors[0], b["Ts"] * factors[1], factors[2], b["Eu"] * factors[3], factors[4]
     expected, violation = hand_fitness(b, itae, ts, os, eu, sr)
-    row = problem.score(np.array([[itae, ts, os, eu, sr, 0.0, 12.5]])).iloc[0]  # not diverged, TV 12.5
+    row = problem.score(np.array([[itae, ts, os, eu, sr, 0.0, 12.5, 1.0]])).iloc[0]  # not diverged, TV 12.5, stable
     assert row.J == pytest.approx(expected, rel=1e-12)
     assert row.violation == pytest.approx(violation, rel=1e-12)
     assert row.feasible == (violation == 0)

@@ -12,3 +12,8 @@ output_scales:  # full-scale correction 3*scale: 10 % of Kp0, 60 % of Ki0, 17 % 
 u_max: 200.0            # rudder saturation, same units as u (our choice)
 derivative_filter: 0.01 # s, first-order filter on de/dt (Simulink's default N = 100)
 derivative_kick: false  # false: command steps bypass de/dt (no kick); true: de/dt of e, as Simulink's PID block
+# Large steps (both off here, so the paper's table does not move; both on in +experiment=robust).
+command_rate: null      # m/s, rate limit on the depth command; null: off
+prefilter: null         # s, first-order prefilter on the (rate-limited) command; null: off
+anti_windup: conditional  # conditional: hold the integral while saturated and e pushes on; or back_calculation
+tracking_time: 1.0      # s, back_calculation's tracking time Tt (the integral term follows u - raw with 1/Tt)

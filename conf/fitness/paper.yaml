@@ -13,3 +13,7 @@ settling_band: 0.02          # Ts band, fraction of the final command
 saturation_fraction: 0.95    # Sr counts |u| >= 0.95 u_max
 settling_time_scale: null    # s; null scales Ts by the baseline fuzzy PID's Ts
 divergence_penalty: 1.0e6    # J of a diverging loop
+# Robust tuning: conditions evaluated for every candidate, each normalised by the baseline under it.
+scenarios: []                # [{gain: -0.3, den_s3: 0.3, den_s2: 0.0, step: 2.0, disturbance: 0.0}, ...]; [] : the run's own
+aggregate: mean              # mean | worst | cvar over the scenarios' objectives
+cvar_alpha: 0.2              # cvar: the mean over the worst alpha share of the scenarios
