@@ -17,12 +17,14 @@ from analysis.common import (
     variant,
     write_text,
 )
+from analysis.envelope import DEVIATIONS, STEPS, envelope_figure, envelope_section, envelope_summary, envelope_table, nominal_j
 from analysis.fuzzy_layer import effort_split, tuned_plain_pid
 from fpid import store
 from fpid.config import PARAMETER_NAMES
 from fpid.figures import LABELS, save
 from fpid.plant import deviation_names
 from fpid.problem import METRIC_COLUMNS, METRIC_NAMES, Problem
+from fpid.robust import nominal_config
 
 COLUMNS = ["scenario", "controller", "step", "parameter", "deviation", *METRIC_NAMES, "J", "feasible"]
 
@@ -157,7 +159,7 @@ def fuzzy_section(cfg, params: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
-def report(table: pd.DataFrame, run_metrics: pd.DataFrame, fuzzy: str, step: float) -> str:
+def report(table: pd.DataFrame, run_metrics: pd.DataFrame, fuzzy: str, step: float, envelope: str = "") -> str:
     """report.md for one run's robustness."""
     nominal = table[(table.scenario == "grid") & (table.step == step) & (table.deviation == 0.0)]
     nominal = nominal.drop_duplicates("controller")
@@ -179,13 +181,14 @@ def report(table: pd.DataFrame, run_metrics: pd.DataFrame, fuzzy: str, step: flo
         rows = table[table.scenario == scenario]
         columns = ["controller", *METRIC_COLUMNS, "feasible"]
         lines += [f"## {scenario.capitalize()}", "", markdown_table(rows[columns]), ""]
-    lines += [fuzzy, "![deviation](deviation.png)", "", "![step](step.png)", ""]
+    lines += [envelope, fuzzy, "![deviation](deviation.png)", "", "![step](step.png)", ""]
     return "\n".join(lines)
 
 
 def robustness(run_dir, steps=(0.5, 1.0, 2.0, 5.0), parameters=("gain", "den_s3", "den_s2"),
-               deviations=(-0.3, -0.15, 0.0, 0.15, 0.3), disturbance=None, staircase=None) -> pd.DataFrame:
-    """Write RUN_DIR/robustness/{robustness.parquet, deviation.png, step.png, report.md}; the table back.
+               deviations=(-0.3, -0.15, 0.0, 0.15, 0.3), disturbance=None, staircase=None,
+               envelope_deviations=DEVIATIONS, envelope_steps=STEPS) -> pd.DataFrame:
+    """Write RUN_DIR/robustness/{robustness.parquet, envelope.parquet, *.png, report.md}; the table back.
 
     The run's own step and a zero deviation are always in the grid (the nominal point); the folder is
     written whole or not at all.
@@ -193,6 +196,7 @@ def robustness(run_dir, steps=(0.5, 1.0, 2.0, 5.0), parameters=("gain", "den_s3"
     run_dir = Path(run_dir)
     cfg = run_config(run_dir)
     check_grid(cfg, steps, parameters, deviations)
+    check_grid(cfg, envelope_steps, (), envelope_deviations)
     params = store.read_table(run_dir / "params.parquet")
     run_metrics = store.read_table(run_dir / "metrics.parquet")
     disturbance = disturbance or {"amplitude": 20.0, "frequency": 0.5, "noise_std": 0.002}
@@ -200,12 +204,18 @@ def robustness(run_dir, steps=(0.5, 1.0, 2.0, 5.0), parameters=("gain", "den_s3"
     step = nominal_step(cfg)
     steps = sorted({float(value) for value in steps} | {step})
     deviations = sorted({float(value) for value in deviations} | {0.0})
-    table = robustness_table(cfg, params, steps, parameters, deviations, disturbance, staircase)
-    text = report(table, run_metrics, fuzzy_section(cfg, params), step)
+    table = robustness_table(nominal_config(cfg), params, steps, parameters, deviations, disturbance, staircase)
+    envelope = envelope_table(cfg, params, envelope_deviations, envelope_steps)
+    summary = envelope_summary(envelope, nominal_j(cfg, params))
+    print(markdown_table(summary))
+    text = report(table, run_metrics, fuzzy_section(cfg, params), step,
+                  envelope_section(summary, envelope_deviations, envelope_steps))
     out = run_dir / "robustness"
     staging = Path(tempfile.mkdtemp(prefix=".robustness.", dir=run_dir))
     try:
         store.write_table(table, staging / "robustness.parquet")
+        store.write_table(envelope, staging / "envelope.parquet")
+        save(envelope_figure(envelope), staging / "envelope.png")
         save(deviation_figure(table, parameters, step), staging / "deviation.png")
         save(step_figure(table), staging / "step.png")
         write_text(text, staging / "report.md")
@@ -227,13 +237,19 @@ def main(argv=None) -> None:
                              "below the leading one (the paper's plant: gain den_s3 den_s2)")
     parser.add_argument("--deviations", type=float, nargs="+", default=[-0.3, -0.15, 0.0, 0.15, 0.3],
                         help="fractions in (-1, 1), e.g. -0.3 for -30 %%; 0 is always added")
+    parser.add_argument("--envelope-steps", type=float, nargs="+", default=list(STEPS),
+                        help="steps (m) of the whole-envelope grid (default 0.5 1 2 5 10)")
+    parser.add_argument("--envelope-deviations", type=float, nargs="+", default=list(DEVIATIONS),
+                        help="fractions applied to gain, den_s3 and den_s2 together in the envelope grid "
+                             "(default -0.3 -0.15 0 0.15 0.3: 125 plants)")
     parser.add_argument("--wave-amplitude", type=float, default=20.0, help="rudder-equivalent units")
     parser.add_argument("--wave-frequency", type=float, default=0.5, help="Hz")
     parser.add_argument("--noise-std", type=float, default=0.002, help="m")
     args = parser.parse_args(argv)
     disturbance = {"amplitude": args.wave_amplitude, "frequency": args.wave_frequency, "noise_std": args.noise_std}
     table = report_errors("analysis.robustness", lambda: robustness(args.run_dir, args.steps, args.parameters,
-                                                                    args.deviations, disturbance))
+                                                                    args.deviations, disturbance, None,
+                                                                    args.envelope_deviations, args.envelope_steps))
     print(f"{len(table)} rows -> {args.run_dir / 'robustness' / 'robustness.parquet'}, report.md")
 
 

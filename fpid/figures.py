@@ -12,7 +12,8 @@ import pandas as pd  # noqa: E402
 from fpid.fuzzy import OUTPUTS, TERMS, infer, membership  # noqa: E402
 from fpid.store import atomic_path  # noqa: E402
 
-LABELS = {"pid": "PID", "fuzzy_pid": "fuzzy PID", "pso_fuzzy_pid": "PSO fuzzy PID"}
+LABELS = {"pid": "PID", "fuzzy_pid": "fuzzy PID", "pso_fuzzy_pid": "PSO fuzzy PID",
+          "nominal_pso_fuzzy_pid": "PSO fuzzy PID, tuned nominal only"}
 
 
 def save(figure, path: Path) -> None:

@@ -42,3 +42,14 @@ def total_variation(command: np.ndarray) -> float:
 def saturation_rate(command: np.ndarray, u_max: float, fraction: float = 0.95) -> float:
     """Fraction of held samples with |u| >= fraction * u_max."""
     return float(np.mean(np.abs(command[:-1]) >= fraction * u_max))
+
+
+def stable(error: np.ndarray, band: float, tail_share: float = 0.2, crossings: int = 2) -> bool:
+    """Inside the band at the end, and not leaving it in the last tail_share with >= crossings sign changes of e."""
+    size = np.abs(error)
+    if size[-1] > band:
+        return False
+    tail = error[error.size - 1 - int(tail_share * (error.size - 1)):]
+    signs = np.sign(tail[tail != 0.0])
+    changes = int(np.count_nonzero(signs[1:] != signs[:-1]))
+    return not (np.any(np.abs(tail) > band) and changes >= crossings)

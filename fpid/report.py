@@ -29,6 +29,11 @@ def paper_condition(settings: Settings) -> str | None:
         return "a deviated plant"
     if sim.disturbance_amplitude or sim.noise_std:
         return "a disturbance or sensor noise"
+    controller = settings.controller
+    if controller.command_rate is not None or controller.prefilter is not None:
+        return "a shaped command (controller.command_rate or controller.prefilter)"
+    if controller.anti_windup != "conditional":
+        return f"{controller.anti_windup} anti-windup"
     return None
 
 
@@ -93,7 +98,10 @@ def comparison_table(metrics: pd.DataFrame, params: pd.DataFrame | None = None, 
     else:
         lines.append(f"paper's values not shown: this run has {condition}, the paper a 1 m step at t = 1 s")
     feasible = bool(rows.loc["pso_fuzzy_pid", "feasible"])
-    lines.append(f"tuned fuzzy PID feasible (energy and saturation constraints): {feasible}")
+    lines.append(f"tuned fuzzy PID feasible (energy, saturation and stability constraints): {feasible}")
+    if "stable" in rows and not rows.stable.all():
+        lines.append("not stable (unsettled at the end, or still oscillating over the last fifth): "
+                     + ", ".join(rows.index[~rows.stable.astype(bool)]))
     if params is not None:
         tuned = params.set_index("controller").loc["pso_fuzzy_pid"]
         lines.append("tuned parameters: " + ", ".join(f"{name} = {tuned[name]:.4g}" for name in PARAMETER_NAMES))

@@ -12,7 +12,7 @@ import pandas as pd
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from fpid import pareto, store
+from fpid import pareto, robust, store
 from fpid.config import Settings, renamed_key
 from fpid.evaluate import Evaluator, WorkerError
 from fpid.optimizers.options import MULTI_OBJECTIVE
@@ -109,10 +109,19 @@ def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
             optimum = eq7_optimum(cfg, evaluator)
         write_front(problem, result, directory, bool(cfg.get("figures", True)), optimum)
     parameters = controllers(problem, result.best_theta)
+    robust_text = None
+    if problem.scenario_index:
+        parameters[robust.NOMINAL], nominal = robust.tune_nominal(cfg)
+        scenarios = robust.scenario_table(problem, parameters)
+        store.write_table(scenarios, directory / "scenarios.parquet")
+        nominal_j = dict(zip(parameters, nominal.evaluate(np.vstack(list(parameters.values()))).J))
+        robust_text = robust.summary(scenarios, nominal_j)
     names = list(parameters)
     X = np.vstack([parameters[name] for name in names])
     metrics = problem.evaluate(X)
     metrics.insert(0, "controller", names)
+    if robust_text is not None:
+        metrics["nominal_J"] = [nominal_j[name] for name in names]
     params = pd.DataFrame(X, columns=list(problem.names))
     params.insert(0, "controller", names)
     store.write_table(result.history, directory / "history.parquet")
@@ -128,6 +137,9 @@ def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     store.write_table(params, directory / "params.parquet")
     store.write_table(metrics, directory / "metrics.parquet")
     print(comparison_table(metrics, params, paper_condition(problem.settings)))
+    if robust_text is not None:
+        print("robust tuning (J: the aggregate over fitness.scenarios; nominal J: the run's own condition only)")
+        print(robust_text)
     print(f"run written to {directory}")
     return metrics
 
