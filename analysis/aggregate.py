@@ -52,7 +52,7 @@ def collect(sweep_dir) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
         comparable = is_paper_condition(run)
         metrics = store.read_table(run / "metrics.parquet")
         for row in metrics.itertuples(index=False):
-            for metric in [name for name in METRIC_NAMES + ("J",) if name in metrics.columns]:
+            for metric in [name for name in METRIC_NAMES + ("J", "stable") if name in metrics.columns]:
                 long_rows.append({**labels, "run": run.name, "seed": seed, "controller": row.controller,
                                   "metric": metric, "value": float(getattr(row, metric)),
                                   "paper_condition": comparable})
@@ -89,9 +89,12 @@ def condition_labels(frame: pd.DataFrame, swept: list[str]) -> pd.Series:
 
 
 def strip_figure(long: pd.DataFrame, swept: list[str]):
-    """Each metric per controller and condition across runs (points) with the mean (bar); conditions never pooled."""
+    """Each metric per controller and condition across runs (points; x: not stable) with the mean (bar); never pooled."""
     metrics = list(METRIC_COLUMNS)
     long = long.assign(condition=condition_labels(long, swept))
+    verdicts = long[long.metric == "stable"]
+    unstable = set(zip(verdicts.run[verdicts.value == 0.0], verdicts.controller[verdicts.value == 0.0],
+                       verdicts.condition[verdicts.value == 0.0]))
     conditions = list(dict.fromkeys(long.condition))
     controllers = list(dict.fromkeys(long.controller))
     rows = len(conditions)
@@ -102,7 +105,12 @@ def strip_figure(long: pd.DataFrame, swept: list[str]):
             for index, controller in enumerate(controllers):
                 picked = long[(long.metric == metric) & (long.controller == controller) & (long.condition == condition)]
                 values = picked.value.to_numpy()
-                axis.scatter(index + rng.uniform(-0.12, 0.12, values.size), values, s=14, alpha=0.7)
+                bad = np.array([key in unstable for key in zip(picked.run, picked.controller, picked.condition)],
+                               dtype=bool)
+                x = index + rng.uniform(-0.12, 0.12, values.size)
+                axis.scatter(x[~bad], values[~bad], s=14, alpha=0.7, color=f"C{index}")
+                axis.scatter(x[bad], values[bad], s=24, marker="x", color="red",
+                             label="not stable" if bad.any() else None)
                 if values.size:
                     axis.hlines(values.mean(), index - 0.3, index + 0.3, color="k")
             axis.set_xticks(range(len(controllers)), [c.replace("_", "\n") for c in controllers], fontsize=8)
@@ -147,12 +155,16 @@ def report(table: pd.DataFrame, swept: list[str], n_runs: int, comparable: dict)
                 hit = group[(group.controller == controller) & (group.metric == metric)].iloc[0]
                 spread = "" if hit["n"] < 2 else f" ± {hit['std']:.2g}"
                 cells[metric] = f"{hit['mean']:.4g}{spread}"
+            verdict = group[(group.controller == controller) & (group.metric == "stable")]
+            if not verdict.empty:
+                cells["stable"] = f"{verdict['mean'].iloc[0] * 100:.0f} % of runs"
             cells["n"] = str(int(hit["n"]))
             rows.append(cells)
         if comparable.get(key, False):
             for controller, values_paper in PAPER.items():
                 rows.append({"controller": f"paper {controller}",
-                             **{m: f"{values_paper[m]:.4g}" for m in METRIC_COLUMNS}, "n": "1"})
+                             **{m: f"{values_paper[m]:.4g}" for m in METRIC_COLUMNS},
+                             **({"stable": "-"} if "stable" in rows[0] else {}), "n": "1"})
         lines += [markdown_table(pd.DataFrame(rows)), ""]
     lines += ["![metrics across runs](metrics_across_runs.png)", "", "![convergence](convergence_band.png)", ""]
     return "\n".join(lines)

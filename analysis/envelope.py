@@ -27,7 +27,7 @@ def cells(deviations=DEVIATIONS, steps=STEPS) -> list[dict]:
 def envelope_table(cfg, params: pd.DataFrame, deviations=DEVIATIONS, steps=STEPS, workers: int = 2) -> pd.DataFrame:
     """One row per controller and cell: metrics, stable, feasible (against the baseline in that cell), ITAE ratio."""
     grid = cells(deviations, steps)
-    problem = Problem(variant(nominal_config(cfg), {"fitness.scenarios": grid, "workers": workers}))
+    problem = Problem(variant(nominal_config(cfg), {"fitness.scenarios": grid, "sim.staircase": [], "workers": workers}))
     X = params[list(PARAMETER_NAMES)].to_numpy(dtype=float)
     with Evaluator(problem, workers) as evaluator:
         raw = evaluator(X)
@@ -65,18 +65,23 @@ def envelope_summary(table: pd.DataFrame, nominal: pd.Series) -> pd.DataFrame:
 
 def envelope_figure(table: pd.DataFrame):
     """Per controller, over gain deviation x step: the share of denominator cells feasible and stable, worst ITAE ratio."""
+    from matplotlib.colors import LogNorm
+
     controllers = list(dict.fromkeys(table.controller))
+    ratio = table.ITAE_ratio[np.isfinite(table.ITAE_ratio) & (table.ITAE_ratio > 0)]
+    span = float(np.clip(max(ratio.max(), 1.0 / ratio.min()), 1.1, 1e4)) if len(ratio) else 2.0
+    ratio_norm = LogNorm(1.0 / span, span)  # shared by every controller, 1 (the baseline) in the middle
     figure, axes = plt.subplots(len(controllers), 2, figsize=(11, 2.9 * len(controllers)), squeeze=False)
     for r, controller in enumerate(controllers):
         group = table[table.controller == controller].assign(good=lambda f: f.feasible & f.stable)
         share = group.pivot_table(index="step", columns="gain", values="good", aggfunc="mean")
         worst = group.pivot_table(index="step", columns="gain", values="ITAE_ratio", aggfunc="max")
-        panels = [(share, "share of den_s3 x den_s2 cells feasible and stable", "RdYlGn", (0, 1), "{:.0%}"),
-                  (np.log10(worst), "worst ITAE / baseline's in the cell (log10)", "viridis", (None, None), "{:.2f}")]
-        for c, (frame, title, cmap, limits, form) in enumerate(panels):
+        panels = [(share, "share of den_s3 x den_s2 cells feasible and stable", "RdYlGn", None, "{:.0%}"),
+                  (worst, "worst ITAE / baseline's in the cell", "coolwarm", ratio_norm, "{:.3g}")]
+        for c, (frame, title, cmap, norm, form) in enumerate(panels):
             axis = axes[r, c]
-            image = axis.imshow(frame.to_numpy(dtype=float), cmap=cmap, vmin=limits[0], vmax=limits[1],
-                                aspect="auto", origin="lower")
+            limits = {"vmin": 0.0, "vmax": 1.0} if norm is None else {"norm": norm}
+            image = axis.imshow(frame.to_numpy(dtype=float), cmap=cmap, aspect="auto", origin="lower", **limits)
             for (i, j), value in np.ndenumerate(frame.to_numpy(dtype=float)):
                 axis.text(j, i, form.format(value), ha="center", va="center", fontsize=7)
             axis.set_xticks(range(frame.shape[1]), [f"{value * 100:+.0f}" for value in frame.columns])

@@ -26,7 +26,7 @@ from fpid.plant import deviation_names
 from fpid.problem import METRIC_COLUMNS, METRIC_NAMES, Problem
 from fpid.robust import nominal_config
 
-COLUMNS = ["scenario", "controller", "step", "parameter", "deviation", *METRIC_NAMES, "J", "feasible"]
+COLUMNS = ["scenario", "controller", "step", "parameter", "deviation", *METRIC_NAMES, "stable", "J", "feasible"]
 
 
 def evaluate_condition(cfg, params: pd.DataFrame, labels: dict) -> list[dict]:
@@ -38,10 +38,11 @@ def evaluate_condition(cfg, params: pd.DataFrame, labels: dict) -> list[dict]:
         print(f"analysis.robustness: {labels}: {error}", file=sys.stderr)
         scored = pd.DataFrame({name: np.nan for name in (*METRIC_NAMES, "J")}, index=range(len(X)))
         scored["feasible"] = False
+        scored["stable"] = False
     rows = []
     for controller, (_, row) in zip(params.controller, scored.iterrows()):
         rows.append({**labels, "controller": controller, **{m: float(row[m]) for m in (*METRIC_NAMES, "J")},
-                     "feasible": bool(row["feasible"])})
+                     "stable": bool(row["stable"]), "feasible": bool(row["feasible"])})
     return rows
 
 
@@ -86,6 +87,14 @@ def robustness_table(cfg, params: pd.DataFrame, steps, parameters, deviations, d
     return pd.DataFrame(rows)[COLUMNS]
 
 
+def mark_unstable(axis, x, y, stable) -> None:
+    """Red crosses over the points whose response is not stable."""
+    bad = ~np.asarray(stable, dtype=bool)
+    if bad.any():
+        axis.scatter(np.asarray(x)[bad], np.asarray(y)[bad], marker="x", s=60, color="red", zorder=5,
+                     label="not stable")
+
+
 def deviation_figure(table: pd.DataFrame, parameters, step: float):
     """Metrics against deviation at the nominal step, one row per parameter, one line per controller."""
     grid = table[(table.scenario == "grid") & (table.step == step)]
@@ -96,6 +105,7 @@ def deviation_figure(table: pd.DataFrame, parameters, step: float):
             axis = axes[r, c]
             for controller, group in grid[grid.parameter == parameter].groupby("controller", sort=False):
                 axis.plot(group.deviation * 100, group[metric], marker="o", label=LABELS.get(controller, controller))
+                mark_unstable(axis, group.deviation * 100, group[metric], group.stable)
             axis.set(xlabel=f"{parameter} deviation (%)", ylabel=metric)
             axis.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8)
@@ -114,6 +124,7 @@ def step_figure(table: pd.DataFrame):
     for axis, (metric, label, yscale) in zip(axes, panels):
         for controller, group in grid.groupby("controller", sort=False):
             axis.plot(group.step, group[metric], marker="o", label=LABELS.get(controller, controller))
+            mark_unstable(axis, group.step, group[metric], group.stable)
         axis.set_xscale("log")
         axis.set_xticks(steps, [f"{value:g}" for value in steps])
         axis.minorticks_off()
@@ -165,21 +176,23 @@ def report(table: pd.DataFrame, run_metrics: pd.DataFrame, fuzzy: str, step: flo
     nominal = nominal.drop_duplicates("controller")
     lines = ["# Robustness of one run's controllers (not re-tuned)", "",
              "Feasible = within the energy and saturation constraints relative to the baseline fuzzy PID "
-             "under the same condition.", "", f"## Nominal point (step {step:g} m, no deviation)", "",
-             markdown_table(nominal[["controller", *METRIC_COLUMNS, "feasible"]]), "",
+             "under the same condition, and stable. Stable = inside the settling band at the end and not leaving "
+             "it with two or more sign changes of the error over the last fifth (1 = stable in the pivot tables).",
+             "", f"## Nominal point (step {step:g} m, no deviation)", "",
+             markdown_table(nominal[["controller", *METRIC_COLUMNS, "stable", "feasible"]]), "",
              "The run's own metrics:", "", markdown_table(run_metrics[["controller", *METRIC_COLUMNS]]), ""]
     grid = table[(table.scenario == "grid") & (table.step == step)]
     for parameter, group in grid.groupby("parameter", sort=False):
-        wide = group.pivot_table(index="deviation", columns="controller", values=["ITAE", "OS"], sort=False)
+        wide = group.pivot_table(index="deviation", columns="controller", values=["ITAE", "OS", "stable"], sort=False)
         wide.columns = [f"{metric} {controller}" for metric, controller in wide.columns]
         lines += [f"## Plant {parameter} deviation (step {step:g} m)", "", markdown_table(wide.reset_index()), ""]
     steps = table[(table.scenario == "grid") & (table.deviation == 0.0)].drop_duplicates(["controller", "step"])
-    wide = steps.pivot_table(index="step", columns="controller", values=["ITAE", "OS", "Sr"], sort=False)
+    wide = steps.pivot_table(index="step", columns="controller", values=["ITAE", "OS", "Sr", "stable"], sort=False)
     wide.columns = [f"{metric} {controller}" for metric, controller in wide.columns]
     lines += ["## Step size (no deviation)", "", markdown_table(wide.reset_index()), ""]
     for scenario in ("disturbance", "staircase"):
         rows = table[table.scenario == scenario]
-        columns = ["controller", *METRIC_COLUMNS, "feasible"]
+        columns = ["controller", *METRIC_COLUMNS, "stable", "feasible"]
         lines += [f"## {scenario.capitalize()}", "", markdown_table(rows[columns]), ""]
     lines += [envelope, fuzzy, "![deviation](deviation.png)", "", "![step](step.png)", ""]
     return "\n".join(lines)

@@ -41,6 +41,17 @@ def main(argv=None) -> None:
     print(f"kernel: {args.particles} particles x {samples} steps, {spread(kernel)}\n"
           f"  -> {steps / median:.3g} particle-steps/s on one core ({median / steps * 1e9:.1f} ns/step; "
           f"{diverged} diverged early)")
+    robust = Problem(compose("robust"))
+    conditions = robust.conditions
+    single_scenario, batched = [], []
+    for _ in range(args.repeats):  # alternately, so both see the same machine
+        single_scenario.append(seconds(lambda: robust.raw_metrics(X, conditions=1)))
+        batched.append(seconds(lambda: robust.raw_metrics(X)))
+    single_rate = steps / statistics.median(single_scenario)
+    batch_rate = steps * conditions / statistics.median(batched)
+    print(f"scenarios: {args.particles} candidates x {conditions} conditions (+experiment=robust) in one call, "
+          f"{spread(batched)}\n  -> {batch_rate:.3g} particle-steps/s against {single_rate:.3g} for one condition "
+          f"alone: {batch_rate / single_rate:.2f}x")
     with Evaluator(problem, 1) as one, Evaluator(problem, 2) as two:
         one(X), two(X)
         timings = {1: [], 2: []}

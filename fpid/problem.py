@@ -120,9 +120,12 @@ class Problem:
         )
         return metrics
 
-    def raw_metrics(self, X) -> np.ndarray:
-        """Kernel metrics (n, conditions, 8): ITAE, Ts, OS, Eu, Sr, diverged, TV, stable, in one process."""
-        return self._run(check_theta(X), np.zeros((0, 0, len(TRACE_FIELDS))))
+    def raw_metrics(self, X, conditions: int | None = None) -> np.ndarray:
+        """Kernel metrics (n, conditions, 8): ITAE, Ts, OS, Eu, Sr, diverged, TV, stable, in one process.
+
+        conditions: only the first ones (the run's own is first); None: all.
+        """
+        return self._run(check_theta(X), np.zeros((0, 0, len(TRACE_FIELDS))), conditions)
 
     def _eq7(self, raw: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Objective, violation and divergence of raw metrics (n, 8) against one condition's baseline row (8,)."""

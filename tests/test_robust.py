@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import fpid
@@ -147,3 +148,26 @@ def test_shaping_is_off_in_the_paper_experiment(paper_cfg):
     c = fpid.Problem(paper_cfg).settings.controller
     assert c.command_rate is None and c.prefilter is None and c.anti_windup == "conditional"
     assert math.isclose(fpid.Problem(paper_cfg).commands[0].max(), 1.0)
+
+
+def test_a_robust_run_tunes_both_and_robustness_compares_them_over_the_envelope(tmp_path):
+    from analysis.robustness import robustness
+    from tests.test_app import SMALL, run_app
+
+    directory = tmp_path / "robust"
+    result = run_app("+experiment=robust", *SMALL, "sim.duration=5", "figures=false", "traces=false",
+                     f"hydra.run.dir={directory}")
+    assert "price of robustness" in result.stdout and "paper table" not in result.stdout
+    metrics = pd.read_parquet(directory / "metrics.parquet")
+    assert list(metrics.controller) == ["pid", "fuzzy_pid", "pso_fuzzy_pid", "nominal_pso_fuzzy_pid"]
+    assert metrics.nominal_J.notna().all() and metrics.stable.dtype == bool
+    scenarios = pd.read_parquet(directory / "scenarios.parquet")
+    assert len(scenarios) == 4 * 25 and set(scenarios.step) == {0.5, 1.0, 2.0}
+    robustness(directory, steps=[1.0], parameters=["gain"], deviations=[0.3], envelope_deviations=[-0.3, 0.3],
+               envelope_steps=[1.0, 5.0])
+    envelope = pd.read_parquet(directory / "robustness" / "envelope.parquet")
+    assert len(envelope) == 4 * 16 and envelope.ITAE_ratio.notna().all()
+    baseline = envelope[envelope.controller == "fuzzy_pid"]
+    assert (baseline.ITAE_ratio == 1.0).all() and baseline.feasible.equals(baseline.stable)
+    report = (directory / "robustness" / "report.md").read_text()
+    assert "Price of robustness" in report and (directory / "robustness" / "envelope.png").stat().st_size > 1000
