@@ -35,6 +35,7 @@ hydra:
         python -m fpid.run +experiment=paper                      the paper's run (make paper)
         python -m fpid.run +experiment=paper optimizer=cmaes seed=3
         python -m fpid.run +experiment=pareto                     a Pareto front (NSGA-II)
+        python -m fpid.run +experiment=robust                     tuned over 25 plant and step conditions
         python -m fpid.run -m +experiment=paper 'seed=range(0,10)' figures=false traces=false
         python -m fpid.run +experiment=paper hydra.run.dir=RUN resume=true   continue an interrupted run
 
@@ -43,8 +44,10 @@ hydra:
       Main keys
         seed, workers, resume, debug, progress, figures, traces, memory_limit_gb
         sim.{dt, duration, step, step_time, staircase, disturbance.*}
-        controller.{kp0, ki0, kd0, ke, kec, ku, output_scales.*, u_max, derivative_filter, derivative_kick}
-        fitness.{weights.*, overshoot_tolerance, energy_tolerance, saturation_tolerance, penalty}
+        controller.{kp0, ki0, kd0, ke, kec, ku, output_scales.*, u_max, derivative_filter, derivative_kick,
+                    command_rate, prefilter, anti_windup, tracking_time}
+        fitness.{weights.*, overshoot_tolerance, energy_tolerance, saturation_tolerance, penalty,
+                 scenarios, aggregate, cvar_alpha}
         bounds.{kp0, ki0, kd0, ke, kec, ku}    optimizer.{budget, constraints, ...}    plant.deviation.*
 
       Analysis: python -m analysis.{calibrate, aggregate, robustness, optimizers, pareto, runs, open_choices} --help
