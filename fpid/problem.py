@@ -180,12 +180,14 @@ class Problem:
         return frame
 
     def constraints(self, scored: pd.DataFrame) -> np.ndarray:
-        """G <= 0 (n, 2) of a multi-objective run: overshoot over its tolerance, saturation over its limit."""
+        """G <= 0 (n, 3) of a multi-objective run: overshoot over its tolerance, saturation over its limit, not stable."""
         f = self.settings.fitness
         overshoot = scored.OS.to_numpy() - f.overshoot_tolerance
         limit = np.inf if f.saturation_tolerance is None else self.baseline_metrics["Sr"] + f.saturation_tolerance
         saturation = scored.Sr.to_numpy() - limit
-        G = np.column_stack([overshoot, np.maximum(saturation, -1.0)])
+        share = scored["scenarios_stable"] if "scenarios_stable" in scored else scored.get("stable", True)
+        unstable = 1.0 - np.broadcast_to(np.asarray(share, dtype=float), overshoot.shape)
+        G = np.column_stack([overshoot, np.maximum(saturation, -1.0), unstable])
         return np.where(scored.violation.to_numpy()[:, None] >= f.divergence_penalty, f.divergence_penalty, G)
 
     def evaluate(self, X, workers: int | None = None) -> pd.DataFrame:

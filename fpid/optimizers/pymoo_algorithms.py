@@ -4,6 +4,8 @@ import numpy as np
 
 from fpid.optimizers import library_seed
 
+MULTI_OBJECTIVE_CONSTRAINTS = 3  # overshoot, saturation, stability: Problem.constraints
+
 
 def initial_population(problem, size: int, include_baseline: bool, generator: np.random.Generator) -> np.ndarray:
     """size points uniform in the bounds from our generator, the baseline first when asked for."""
@@ -52,7 +54,7 @@ class PymooAlgorithm:
         self.problem = problem
         self.objectives = getattr(settings.options, "objectives", None)
         self.constrained = settings.constraints == "feasibility_first" or self.objectives is not None
-        constraints = 2 if self.objectives else (1 if self.constrained else 0)
+        constraints = MULTI_OBJECTIVE_CONSTRAINTS if self.objectives else (1 if self.constrained else 0)
         self.box = BoxProblem(n_var=lower.size, n_obj=len(self.objectives or "J"), n_ieq_constr=constraints,
                               xl=lower, xu=upper)
         self.algorithm = build(problem, settings, generator)
