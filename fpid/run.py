@@ -10,9 +10,10 @@ import hydra
 import numpy as np
 import pandas as pd
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from fpid import pareto, robust, store
+from fpid import pareto, robust, store, sweep_resume
 from fpid.config import Settings, renamed_key
 from fpid.evaluate import Evaluator, WorkerError
 from fpid.optimizers.options import MULTI_OBJECTIVE
@@ -166,9 +167,13 @@ def _end(record, status: str, directory: Path, keep: bool) -> None:
     _discard_if_fresh(directory, keep)
 
 
-def interrupt_message(directory: Path, name: str) -> str:
+def interrupt_message(directory: Path, name: str, sweep_dir: Path | None = None) -> str:
     """What an interrupt leaves: how to resume from the checkpoint, or that there is nothing to resume."""
     checkpoint = directory / store.CHECKPOINT
+    if sweep_dir is not None:
+        return (f"sweep interrupted ({name}) in job {directory.name}; repeat the same multirun command with "
+                f"hydra.sweep.dir={sweep_dir} resume=true: complete jobs are skipped, this one resumes"
+                + (" from its checkpoint" if checkpoint.is_file() else ""))
     if checkpoint.is_file():
         return (f"interrupted ({name}); the last completed batch is in {checkpoint}.\nfpid: continue with the "
                 f"same overrides plus hydra.run.dir={directory} resume=true")
@@ -178,15 +183,24 @@ def interrupt_message(directory: Path, name: str) -> str:
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> None:
     """Entry point: validate, run, and turn bad input or an interrupt into one clear line."""
-    directory = Path(HydraConfig.get().runtime.output_dir)
+    hydra_config = HydraConfig.get()
+    directory = Path(hydra_config.runtime.output_dir)
     debug = bool(cfg.get("debug", False))
     resume = bool(cfg.get("resume", False))
+    overrides = list(hydra_config.overrides.task)
+    sweep_dir = Path(hydra_config.sweep.dir) if hydra_config.mode == RunMode.MULTIRUN else None
     previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     record = None
     try:
         Settings.parse(cfg)
+        if resume and sweep_dir is not None:
+            if sweep_resume.skip_if_complete(directory, sweep_dir, overrides):
+                print(f"fpid: {directory}: complete, skipped (resume)")
+                return
+            if not (directory / store.CHECKPOINT).is_file():  # a job the interrupted sweep never reached
+                cfg.resume = resume = False
         with RunLock(directory):
-            record = RunRecord(directory, list(HydraConfig.get().overrides.task))
+            record = RunRecord(directory, overrides)
             run(cfg, directory)
             record.finish("complete")
     except (ValueError, store.RunFileError) as error:
@@ -200,7 +214,7 @@ def main(cfg: DictConfig) -> None:
         _end(record, "failed", directory, resume=True)
         sys.exit(1)
     except (Interrupted, KeyboardInterrupt) as error:
-        print(f"\nfpid: {interrupt_message(directory, str(error) or 'SIGINT')}", file=sys.stderr)
+        print(f"\nfpid: {interrupt_message(directory, str(error) or 'SIGINT', sweep_dir)}", file=sys.stderr)
         _end(record, "interrupted", directory, resume or (directory / store.CHECKPOINT).is_file())
         sys.exit(130)
     finally:
@@ -213,4 +227,9 @@ if __name__ == "__main__":
     if moved:
         print(f"fpid: error: {moved}", file=sys.stderr)
         sys.exit(2)
-    main()
+    try:
+        main()
+    except KeyboardInterrupt:  # between a sweep's jobs, outside any run's own handler
+        print("\nfpid: interrupted between jobs; repeat the same command with resume=true (and the same "
+              "hydra.sweep.dir) to go on", file=sys.stderr)
+        sys.exit(130)

@@ -1,7 +1,8 @@
-"""Hydra callback: validate every job of a basic multirun sweep before the first one starts."""
+"""Hydra callback: validate every job of a basic multirun sweep before the first one starts; note what resume keeps."""
 
 import itertools
 import sys
+from pathlib import Path
 
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -9,6 +10,7 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
 from fpid.config import Settings
+from fpid.sweep_resume import take_snapshot
 
 
 def job_config(base: dict, overrides: list[str], parser: OverridesParser) -> DictConfig:
@@ -43,3 +45,6 @@ class ValidateSweep(Callback):
             except ValueError as error:
                 print(f"fpid: error: sweep job {number} ({' '.join(overrides)}): {error}", file=sys.stderr)
                 sys.exit(2)
+        if config.get("resume", False):
+            kept = take_snapshot(Path(config.hydra.sweep.dir))
+            print(f"fpid: resuming the sweep in {config.hydra.sweep.dir}: {kept} complete jobs are skipped")
