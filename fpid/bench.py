@@ -1,4 +1,4 @@
-"""Benchmark: kernel particle-steps per second on one core, and the pool's 2-worker speed-up."""
+"""Benchmark: SIMD and reference kernels side by side, scenario batches, and the pool's 2-worker speed-up."""
 
 import argparse
 import statistics
@@ -23,46 +23,92 @@ def spread(timings: list[float]) -> str:
     return f"median {statistics.median(timings) * 1e3:.1f} ms (range {min(timings) * 1e3:.0f}-{max(timings) * 1e3:.0f})"
 
 
-def main(argv=None) -> None:
-    """Print the kernel throughput and the evaluator speed-up; 1 and 2 workers are timed alternately."""
-    parser = argparse.ArgumentParser(prog="python -m fpid.bench", description=__doc__)
-    parser.add_argument("--particles", type=int, default=256)
-    parser.add_argument("--repeats", type=int, default=11)
-    args = parser.parse_args(argv)
-    problem = Problem(compose("paper"))
-    rng = np.random.default_rng(0)
-    lower, upper = problem.bounds.T
-    X = rng.uniform(lower, upper, (args.particles, lower.size))
+def vector_path() -> str:
+    """Which SIMD instructions numba compiles for on this CPU."""
+    from llvmlite import binding
+
+    features = binding.get_host_cpu_features()
+    name = binding.get_host_cpu_name()
+    if features.get("avx512f"):
+        return f"AVX-512 (8 doubles a register) on {name}"
+    if features.get("avx2"):
+        return f"AVX2 (4 doubles a register, no AVX-512) on {name}"
+    return f"SSE2 (2 doubles a register) on {name}"
+
+
+def paired(problem: Problem, X: np.ndarray, repeats: int) -> dict[str, list[float]]:
+    """Reference and SIMD kernel timings of X, alternately (after one untimed call of each)."""
+    timings = {"reference": [], "simd": []}
+    for fast in (False, True):
+        problem.fast = fast
+        problem.raw_metrics(X)
+    for _ in range(repeats):
+        for name, fast in (("reference", False), ("simd", True)):
+            problem.fast = fast
+            timings[name].append(seconds(lambda: problem.raw_metrics(X)))
+    problem.fast = True
+    return timings
+
+
+def kernels(problem: Problem, counts, repeats: int) -> None:
+    """Print both kernels' particle-steps per second on one core and their paired ratio."""
     samples = problem.settings.sim.samples
-    diverged = int(problem.raw_metrics(X)[:, 0, 5].sum())
-    kernel = [seconds(lambda: problem.raw_metrics(X)) for _ in range(args.repeats)]
-    steps = args.particles * samples
-    median = statistics.median(kernel)
-    print(f"kernel: {args.particles} particles x {samples} steps, {spread(kernel)}\n"
-          f"  -> {steps / median:.3g} particle-steps/s on one core ({median / steps * 1e9:.1f} ns/step; "
-          f"{diverged} diverged early)")
+    lower, upper = problem.bounds.T
+    print(f"kernels on one core, {vector_path()}; timed alternately:")
+    for count in counts:
+        X = np.random.default_rng(0).uniform(lower, upper, (count, lower.size))
+        timings = paired(problem, X, repeats)
+        rates = {name: count * samples / statistics.median(values) for name, values in timings.items()}
+        ratios = [a / b for a, b in zip(timings["reference"], timings["simd"], strict=True)]
+        print(f"  {count} paper particles x {samples} steps: reference {rates['reference']:.3g}, "
+              f"SIMD {rates['simd']:.3g} particle-steps/s -> {statistics.median(ratios):.2f}x "
+              f"(median of paired ratios; SIMD {spread(timings['simd'])})")
+
+
+def scenarios(X: np.ndarray, repeats: int) -> None:
+    """Candidates x the robust experiment's conditions in one call against one condition alone (SIMD kernel)."""
     robust = Problem(compose("robust"))
-    conditions = robust.conditions
-    single_scenario, batched = [], []
-    for _ in range(args.repeats):  # alternately, so both see the same machine
-        single_scenario.append(seconds(lambda: robust.raw_metrics(X, conditions=1)))
+    conditions, steps = robust.conditions, X.shape[0] * robust.settings.sim.samples
+    single, batched = [], []
+    robust.raw_metrics(X)
+    for _ in range(repeats):  # alternately, so both see the same machine
+        single.append(seconds(lambda: robust.raw_metrics(X, conditions=1)))
         batched.append(seconds(lambda: robust.raw_metrics(X)))
-    single_rate = steps / statistics.median(single_scenario)
+    single_rate = steps / statistics.median(single)
     batch_rate = steps * conditions / statistics.median(batched)
-    print(f"scenarios: {args.particles} candidates x {conditions} conditions (+experiment=robust) in one call, "
+    print(f"scenarios: {X.shape[0]} candidates x {conditions} conditions (+experiment=robust) in one call, "
           f"{spread(batched)}\n  -> {batch_rate:.3g} particle-steps/s against {single_rate:.3g} for one condition "
           f"alone: {batch_rate / single_rate:.2f}x")
+
+
+def pool(problem: Problem, X: np.ndarray, repeats: int) -> None:
+    """1 and 2 workers timed alternately on the SIMD kernel."""
     with Evaluator(problem, 1) as one, Evaluator(problem, 2) as two:
         one(X), two(X)
         timings = {1: [], 2: []}
-        for _ in range(args.repeats):
+        for _ in range(repeats):
             timings[1].append(seconds(lambda: one(X)))
             timings[2].append(seconds(lambda: two(X)))
     ratios = [a / b for a, b in zip(timings[1], timings[2], strict=True)]
+    steps = X.shape[0] * problem.settings.sim.samples
     for workers in (1, 2):
-        print(f"evaluator: {workers} worker(s), {args.particles} particles, {spread(timings[workers])}")
+        print(f"evaluator: {workers} worker(s), {X.shape[0]} particles, {spread(timings[workers])} -> "
+              f"{steps / statistics.median(timings[workers]):.3g} particle-steps/s")
     print(f"speed-up 2 vs 1 worker: {statistics.median(timings[1]) / statistics.median(timings[2]):.2f}x "
           f"(median of paired ratios {statistics.median(ratios):.2f}x)")
+
+
+def main(argv=None) -> None:
+    """Print the kernels side by side, the scenario batch and the evaluator speed-up."""
+    parser = argparse.ArgumentParser(prog="python -m fpid.bench", description=__doc__)
+    parser.add_argument("--particles", type=int, nargs="+", default=[256, 1024])
+    parser.add_argument("--repeats", type=int, default=7)
+    args = parser.parse_args(argv)
+    problem = Problem(compose("paper"))
+    kernels(problem, args.particles, args.repeats)
+    X = np.random.default_rng(0).uniform(*problem.bounds.T, (args.particles[0], 6))
+    scenarios(X, args.repeats)
+    pool(problem, X, args.repeats)
 
 
 if __name__ == "__main__":

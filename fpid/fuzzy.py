@@ -58,23 +58,48 @@ def build_slot_table(rules: np.ndarray) -> np.ndarray:
     the unit interval between their peaks by h - h^2, h = min(w_left, w_right, 1/2).
     """
     table = np.zeros((3, 6, 6, CELL_FIELDS))
+    constants = set_constants()
     for o, i, j in np.ndindex(3, 6, 6):
         corners = (rules[o, i, j], rules[o, i + 1, j], rules[o, i, j + 1], rules[o, i + 1, j + 1])
         distinct = sorted(set(int(c) for c in corners))
         table[o, i, j, 0] = len(distinct)
         for slot, k in enumerate(distinct):
             row = table[o, i, j, 1 + slot * SLOT_FIELDS: 1 + (slot + 1) * SLOT_FIELDS]
-            peak = k - UNIVERSE
-            sign = 1.0 if k == 0 else (-1.0 if k == 6 else 0.0)
-            c1, c2 = (1.0, 0.5) if sign else (2.0, 1.0)
             row[:4] = [1.0 if c == k else 0.0 for c in corners]
-            row[4:9] = c1, c2, peak * c1 + 0.5 * sign, -peak * c2 - 0.5 * sign, sign / 6.0
+            row[4:9] = constants[k, :5]
             row[9] = 1.0 if slot > 0 and distinct[slot - 1] == k - 1 else 0.0
-            row[10] = peak - 0.5
+            row[10] = constants[k, 5]
     return table.ravel()
 
 
+def set_constants() -> np.ndarray:
+    """Per output set k (7, 6): c1, c2 (area), m1, m2, m3 (moment) and the overlap centre peak - 1/2."""
+    constants = np.zeros((7, 6))
+    for k in range(7):
+        peak = k - UNIVERSE
+        sign = 1.0 if k == 0 else (-1.0 if k == 6 else 0.0)
+        c1, c2 = (1.0, 0.5) if sign else (2.0, 1.0)
+        constants[k] = c1, c2, peak * c1 + 0.5 * sign, -peak * c2 - 0.5 * sign, sign / 6.0, peak - 0.5
+    return constants
+
+
+CORNER_BITS = 3  # a set index 0..6 in three bits
+
+
+def pack_corners(rules: np.ndarray) -> np.ndarray:
+    """Per input cell i * 6 + j (36,): the four corner rules of each output, 3 bits each, at bit 3 (4 o + corner)."""
+    packed = np.zeros(36, dtype=np.int64)
+    for i, j in np.ndindex(6, 6):
+        for o in range(3):
+            corners = (rules[o, i, j], rules[o, i + 1, j], rules[o, i, j + 1], rules[o, i + 1, j + 1])
+            for corner, k in enumerate(corners):
+                packed[i * 6 + j] |= int(k) << (CORNER_BITS * (4 * o + corner))
+    return packed
+
+
 SLOT_TABLE = build_slot_table(RULES)
+PACKED_RULES = pack_corners(RULES)
+SET_CONSTANTS = set_constants()
 
 
 @njit(cache=True, inline="always")

@@ -7,8 +7,9 @@ import pandas as pd
 
 from fpid import signals
 from fpid.config import PARAMETER_NAMES, SCENARIO_KEYS, Settings
-from fpid.fuzzy import SLOT_TABLE
+from fpid.fuzzy import PACKED_RULES, SET_CONSTANTS, SLOT_TABLE
 from fpid.kernel import METRICS, TRACE_FIELDS, closed_loop
+from fpid.simd import STATES, fast_closed_loop
 from fpid.plant import deviate, discretise
 
 METRIC_COLUMNS = METRICS[:5]  # ITAE, Ts, OS, Eu, Sr: the paper's five
@@ -62,6 +63,7 @@ class Problem:
         self.baseline = s.controller.baseline.copy()
         self.bounds = s.bounds.copy()
         self._evaluator = None
+        self.fast = self.plant.A.shape[0] == STATES  # the SIMD kernel (bit-identical); else the reference
         self._build_conditions()
         base = self.raw_metrics(self.baseline)[0]
         for index, row in enumerate(base):
@@ -107,11 +109,22 @@ class Problem:
         return self.references.shape[0]
 
     def _run(self, X: np.ndarray, traces: np.ndarray, conditions: int | None = None) -> np.ndarray:
-        """Kernel call for X (n, 6) over the first `conditions` (all); fills traces (condition 0) when its first axis is n."""
+        """Kernel call for X (n, 6) over the first `conditions` (all); fills traces (condition 0) when its first axis is n.
+
+        Metrics alone come from the SIMD kernel when `fast` (a 4-state plant), traces from the reference one.
+        """
         s = self.settings
         c = s.controller
         used = slice(0, conditions or self.conditions)
         metrics = np.zeros((X.shape[0], used.stop, len(METRICS)))
+        if traces.shape[0] == 0 and self.fast:
+            fast_closed_loop(
+                X, self.A[used], self.B[used], self.C[used], PACKED_RULES, SET_CONSTANTS, c.output_scales, s.sim.dt,
+                c.u_max, c.derivative_filter, s.fitness.saturation_fraction, s.fitness.settling_band,
+                c.derivative_kick, c.anti_windup == "back_calculation", c.tracking_time, self.commands[used],
+                self.references[used], self.disturbances[used], self.noise, metrics,
+            )
+            return metrics
         closed_loop(
             X, self.A[used], self.B[used], self.C[used], SLOT_TABLE, c.output_scales, s.sim.dt, c.u_max,
             c.derivative_filter, s.fitness.saturation_fraction, s.fitness.settling_band, c.derivative_kick,

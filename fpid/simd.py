@@ -1,0 +1,252 @@
+"""The fast closed loop: the reference kernel's arithmetic, eight particles in lane-innermost loops (SIMD).
+
+Same metrics as `fpid.kernel.closed_loop`, bit for bit: every operation per particle is the reference's,
+in the same order, only laid out so that LLVM vectorises across particles. Work arrays live on the stack
+(no reference counting, no aliasing with the inputs), the loop body is branch-free (a diverged particle
+is frozen by selects), and the fuzzy layer evaluates all seven sets of each output with the four corner
+rules of the input cell packed in one integer (one table load per particle and step).
+"""
+
+import numpy as np
+from numba import carray, njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from fpid.fuzzy import CORNER_BITS
+from fpid.kernel import COMMAND_BOUND, DIVERGENCE_BOUND, TAIL_CROSSINGS, TAIL_SHARE
+
+LANES = 8  # particles per block: one AVX-512 register of doubles
+STATES = 4  # plant states, a compile-time constant: a plant of another order uses the reference kernel
+STATE_SLOTS = STATES * LANES  # a compile-time constant: stack sizes must not be computed
+UNIVERSE = 3.0
+
+
+@intrinsic
+def _stack(typingctx, size, dtype):
+    """A pointer to `size` uninitialised elements of dtype on the stack (size a compile-time constant)."""
+
+    def codegen(context, builder, signature, args):
+        return cgutils.alloca_once(builder, context.get_value_type(dtype.dtype), size=args[0])
+
+    return types.CPointer(dtype.dtype)(types.intp, dtype), codegen
+
+
+@njit(inline="always")
+def _floats(size):
+    """A stack array of `size` float64."""
+    return carray(_stack(size, np.float64), size)
+
+
+@njit(inline="always")
+def _integers(size):
+    """A stack array of `size` int64."""
+    return carray(_stack(size, np.int64), size)
+
+
+@njit(cache=True, inline="always")
+def integrate_selected(integral, error, raw, u, u_max, ki, dt, back_calculation, tracking_time):
+    """`fpid.kernel.integrate` without branches: every case computed, the one that applies selected."""
+    plain = integral + error * dt
+    tracked = plain + (u - raw) * dt / (ki * tracking_time)
+    hold = (abs(raw) >= u_max) & (error * raw > 0.0)
+    back = tracked if ki != 0.0 else plain
+    conditional = integral if hold else plain
+    return back if back_calculation else conditional
+
+
+@njit(cache=True, error_model="numpy")  # no ZeroDivisionError branch: it would stop vectorisation
+def fast_closed_loop(theta, A, B, C, packed, constants, scales, dt, u_max, filter_time, saturation_fraction,
+                     settling_band, derivative_kick, back_calculation, tracking_time, command, reference,
+                     disturbance, noise, metrics):
+    """Metrics (n, S, 8) of theta (n, 6) in S scenarios of a 4-state plant, as closed_loop computes them (no traces).
+
+    packed: `fpid.fuzzy.pack_corners(rules)`; constants: `fpid.fuzzy.set_constants()`.
+    """
+    n_particles = theta.shape[0]
+    n_scenarios = reference.shape[0]
+    n_samples = reference.shape[1]
+    saturation_level = saturation_fraction * u_max
+    duration = (n_samples - 1) * dt
+    tail_start = n_samples - 1 - int(TAIL_SHARE * (n_samples - 1))
+    filter_gain = 1.0 / (filter_time + dt)
+    mask = (1 << CORNER_BITS) - 1
+    # per-particle parameters, lane by lane
+    kp0, ki0, kd0, ke, kec, ku = _floats(8), _floats(8), _floats(8), _floats(8), _floats(8), _floats(8)
+    # loop state
+    x = _floats(STATE_SLOTS)
+    integral, rate, error_previous = _floats(8), _floats(8), _floats(8)
+    itae, energy, travel, held, peak = _floats(8), _floats(8), _floats(8), _floats(8), _floats(8)
+    error_outside, error_after, weighted_previous, sign_previous = _floats(8), _floats(8), _floats(8), _floats(8)
+    saturated, last_outside, crossings, diverged = _integers(8), _integers(8), _integers(8), _integers(8)
+    # per-step work
+    z, error, true_error, derivative, drive = _floats(8), _floats(8), _floats(8), _floats(8), _floats(8)
+    w00, w10, w01, w11, code, live = _floats(8), _floats(8), _floats(8), _floats(8), _integers(8), _integers(8)
+    area, moment, previous = _floats(8), _floats(8), _floats(8)
+    correction = _floats(3 * 8)
+    for s in range(n_scenarios):
+        # the 4 x 4 plant as scalars, summed in the reference's order (acc = B u, then + A[i, j] x[j] for j = 0..3)
+        a00, a01, a02, a03 = A[s, 0, 0], A[s, 0, 1], A[s, 0, 2], A[s, 0, 3]
+        a10, a11, a12, a13 = A[s, 1, 0], A[s, 1, 1], A[s, 1, 2], A[s, 1, 3]
+        a20, a21, a22, a23 = A[s, 2, 0], A[s, 2, 1], A[s, 2, 2], A[s, 2, 3]
+        a30, a31, a32, a33 = A[s, 3, 0], A[s, 3, 1], A[s, 3, 2], A[s, 3, 3]
+        b0, b1, b2, b3 = B[s, 0], B[s, 1], B[s, 2], B[s, 3]
+        h0, h1, h2, h3 = C[s, 0], C[s, 1], C[s, 2], C[s, 3]  # depth z = C x
+        target, measured, drive_extra = command[s], reference[s], disturbance[s]
+        final = measured[n_samples - 1]
+        scale = abs(final) if final != 0.0 else 1.0
+        band = settling_band * scale
+        direction = 1.0 if final >= 0.0 else -1.0
+        bound = DIVERGENCE_BOUND * max(1.0, scale)
+        for first in range(0, n_particles, LANES):
+            lanes = min(LANES, n_particles - first)
+            for lane in range(LANES):
+                p = first + min(lane, lanes - 1)  # a short last block repeats its last particle
+                kp0[lane], ki0[lane], kd0[lane] = theta[p, 0], theta[p, 1], theta[p, 2]
+                ke[lane], kec[lane], ku[lane] = theta[p, 3], theta[p, 4], theta[p, 5]
+                integral[lane] = 0.0
+                rate[lane] = 0.0
+                error_previous[lane] = -noise[0]
+                itae[lane] = 0.0
+                energy[lane] = 0.0
+                travel[lane] = 0.0
+                held[lane] = 0.0
+                peak[lane] = 0.0
+                error_outside[lane] = 0.0
+                error_after[lane] = 0.0
+                weighted_previous[lane] = 0.0
+                sign_previous[lane] = 0.0
+                saturated[lane] = 0
+                last_outside[lane] = -1
+                crossings[lane] = 0
+                diverged[lane] = 0
+            for i in range(STATE_SLOTS):
+                x[i] = 0.0
+            target_previous = 0.0
+            for k in range(n_samples):
+                t = k * dt
+                running = k != n_samples - 1
+                jump = 0.0 if derivative_kick else target[k] - target_previous
+                target_previous = target[k]
+                r, m, noise_k = target[k], measured[k], noise[k]
+                for lane in range(LANES):
+                    z[lane] = 0.0 + h0 * x[lane] + h1 * x[LANES + lane] + h2 * x[2 * LANES + lane] \
+                        + h3 * x[3 * LANES + lane]
+                for lane in range(LANES):
+                    ok = (diverged[lane] == 0) & (abs(z[lane]) <= bound)
+                    live[lane] = 1 if ok else 0
+                    zl = z[lane] if ok else 0.0  # a frozen particle's inputs stay finite
+                    true_error[lane] = m - zl
+                    e = r - zl - noise_k
+                    before = error_previous[lane] + jump if jump != 0.0 else error_previous[lane]
+                    d = (filter_time * rate[lane] + e - before) * filter_gain
+                    error[lane] = e
+                    derivative[lane] = d
+                    fuzzy_e = min(max(ke[lane] * e, -UNIVERSE), UNIVERSE) + UNIVERSE
+                    fuzzy_ec = min(max(kec[lane] * d, -UNIVERSE), UNIVERSE) + UNIVERSE
+                    fuzzy_e = fuzzy_e if ok else UNIVERSE
+                    fuzzy_ec = fuzzy_ec if ok else UNIVERSE
+                    i_e = min(int(fuzzy_e), 5)
+                    i_ec = min(int(fuzzy_ec), 5)
+                    fe = fuzzy_e - i_e
+                    fc = fuzzy_ec - i_ec
+                    w00[lane] = min(1.0 - fe, 1.0 - fc)
+                    w10[lane] = min(fe, 1.0 - fc)
+                    w01[lane] = min(1.0 - fe, fc)
+                    w11[lane] = min(fe, fc)
+                    code[lane] = packed[i_e * 6 + i_ec]
+                for o in range(3):
+                    for lane in range(LANES):
+                        area[lane] = 0.0
+                        moment[lane] = 0.0
+                        previous[lane] = 0.0
+                    for set_index in range(7):
+                        area_1, area_2 = constants[set_index, 0], constants[set_index, 1]
+                        m1, m2, m3 = constants[set_index, 2], constants[set_index, 3], constants[set_index, 4]
+                        centre = constants[set_index, 5]
+                        shift = CORNER_BITS * 4 * o
+                        for lane in range(LANES):
+                            word = code[lane] >> shift
+                            a = w00[lane] if (word & mask) == set_index else 0.0
+                            b = w10[lane] if ((word >> CORNER_BITS) & mask) == set_index else 0.0
+                            c = w01[lane] if ((word >> (2 * CORNER_BITS)) & mask) == set_index else 0.0
+                            d = w11[lane] if ((word >> (3 * CORNER_BITS)) & mask) == set_index else 0.0
+                            w = max(max(a, b), max(c, d))
+                            h = min(min(previous[lane], w), 0.5)
+                            overlap = h - h * h
+                            area[lane] += w * (area_1 - area_2 * w) - overlap
+                            moment[lane] += w * (m1 + w * (m2 + m3 * w)) - centre * overlap
+                            previous[lane] = w
+                    for lane in range(LANES):
+                        correction[o * LANES + lane] = moment[lane] / area[lane]
+                for lane in range(LANES):
+                    e = error[lane]
+                    d = derivative[lane]
+                    gain = ku[lane]
+                    kp = kp0[lane] + correction[lane] * gain * scales[0]
+                    ki = ki0[lane] + correction[LANES + lane] * gain * scales[1]
+                    kd = kd0[lane] + correction[2 * LANES + lane] * gain * scales[2]
+                    raw = kp * e + ki * integral[lane] + kd * d
+                    alive = (live[lane] == 1) & (abs(raw) <= COMMAND_BOUND)
+                    diverged[lane] = diverged[lane] if alive else 1
+                    raw = raw if alive else 0.0
+                    u = min(max(raw, -u_max), u_max)
+                    updated = integrate_selected(integral[lane], e, raw, u, u_max, ki, dt, back_calculation, tracking_time)
+                    integral[lane] = updated if alive else integral[lane]
+                    rate[lane] = d if alive else rate[lane]
+                    error_previous[lane] = e if alive else error_previous[lane]
+                    size = abs(true_error[lane])
+                    weighted = t * size
+                    summed = itae[lane] + 0.5 * dt * (weighted + weighted_previous[lane])
+                    itae[lane] = summed if alive & (k > 0) else itae[lane]
+                    weighted_previous[lane] = weighted if alive else weighted_previous[lane]
+                    after = alive & (k > 0) & (k == last_outside[lane] + 1)
+                    error_after[lane] = size if after else error_after[lane]
+                    outside = alive & (size > band)
+                    last_outside[lane] = k if outside else last_outside[lane]
+                    error_outside[lane] = size if outside else error_outside[lane]
+                    tail = alive & (k >= tail_start) & (true_error[lane] != 0.0)
+                    sign = 1.0 if true_error[lane] > 0.0 else -1.0
+                    flipped = tail & (sign_previous[lane] != 0.0) & (sign != sign_previous[lane])
+                    crossings[lane] += 1 if flipped else 0
+                    sign_previous[lane] = sign if tail else sign_previous[lane]
+                    highest = max(peak[lane], direction * (z[lane] - final))
+                    peak[lane] = highest if alive else peak[lane]
+                    moving = alive & running
+                    energy[lane] = energy[lane] + u * u * dt if moving else energy[lane]
+                    travel[lane] = travel[lane] + abs(u - held[lane]) if moving else travel[lane]
+                    held[lane] = u if moving else held[lane]
+                    saturated[lane] += 1 if moving & (abs(u) >= saturation_level) else 0
+                    drive[lane] = u + drive_extra[k]
+                    live[lane] = 1 if moving else 0
+                for lane in range(LANES):
+                    x0, x1, x2, x3 = x[lane], x[LANES + lane], x[2 * LANES + lane], x[3 * LANES + lane]
+                    v = drive[lane]
+                    n0 = b0 * v + a00 * x0 + a01 * x1 + a02 * x2 + a03 * x3
+                    n1 = b1 * v + a10 * x0 + a11 * x1 + a12 * x2 + a13 * x3
+                    n2 = b2 * v + a20 * x0 + a21 * x1 + a22 * x2 + a23 * x3
+                    n3 = b3 * v + a30 * x0 + a31 * x1 + a32 * x2 + a33 * x3
+                    keep = live[lane] == 1
+                    x[lane] = n0 if keep else x0
+                    x[LANES + lane] = n1 if keep else x1
+                    x[2 * LANES + lane] = n2 if keep else x2
+                    x[3 * LANES + lane] = n3 if keep else x3
+            for lane in range(lanes):
+                p = first + lane
+                unsettled = diverged[lane] == 1 or last_outside[lane] == n_samples - 1
+                if unsettled:
+                    settling = duration
+                elif last_outside[lane] < 0:
+                    settling = 0.0
+                else:
+                    excess = error_outside[lane] - band
+                    settling = (last_outside[lane] + excess / (error_outside[lane] - error_after[lane])) * dt
+                oscillating = last_outside[lane] >= tail_start and crossings[lane] >= TAIL_CROSSINGS
+                row = metrics[p, s]
+                row[0] = itae[lane]
+                row[1] = settling
+                row[2] = max(0.0, peak[lane]) / scale
+                row[3] = energy[lane]
+                row[4] = saturated[lane] / (n_samples - 1)
+                row[5] = 1.0 if diverged[lane] == 1 else 0.0
+                row[6] = travel[lane]
+                row[7] = 0.0 if unsettled or oscillating else 1.0

@@ -1,0 +1,71 @@
+"""The SIMD kernel against the readable reference `fpid.kernel.closed_loop`: every metric bit for bit."""
+
+import numpy as np
+import pytest
+
+import fpid
+from fpid.simd import LANES
+
+
+def reference_and_fast(problem, X) -> tuple[np.ndarray, np.ndarray]:
+    """Metrics of X from the reference kernel and from the SIMD one."""
+    assert problem.fast
+    fast = problem.raw_metrics(X)
+    problem.fast = False
+    try:
+        reference = problem.raw_metrics(X)
+    finally:
+        problem.fast = True
+    return reference, fast
+
+
+def random_particles(problem, count: int, seed: int = 0) -> np.ndarray:
+    """Uniform particles inside the search bounds."""
+    return np.random.default_rng(seed).uniform(*problem.bounds.T, (count, 6))
+
+
+def test_random_paper_particles_are_bit_identical(problem):
+    reference, fast = reference_and_fast(problem, random_particles(problem, 1024))
+    np.testing.assert_array_equal(fast, reference)
+
+
+def test_diverging_particles_are_bit_identical():
+    problem = fpid.Problem(fpid.compose("paper", ["controller.u_max=1e12"]))  # no saturation to hold them back
+    rng = np.random.default_rng(1)
+    X = random_particles(problem, 61, 2)
+    X[:, :3] *= rng.choice([-1.0, 30.0], (61, 3))  # negative or huge gains: loops that blow up at different steps
+    reference, fast = reference_and_fast(problem, X)
+    assert reference[:, 0, 5].sum() > 10 and (reference[:, 0, 5] == 0).sum() > 0
+    np.testing.assert_array_equal(fast, reference)
+
+
+@pytest.mark.parametrize("overrides", [
+    ["sim.disturbance.amplitude=20", "sim.disturbance.noise_std=0.002"],
+    ["controller.derivative_kick=false"],
+    ["sim.step=-2.0"],
+    ["sim.step=5"],  # a saturated limit cycle
+    ["controller.anti_windup=back_calculation", "sim.step=5", "controller.tracking_time=0.3"],
+    ["controller.command_rate=2.0", "controller.prefilter=0.2", "sim.step=10"],
+    ["sim.staircase=[[0,1],[3,2],[6,-1]]", "sim.step_time=0"],
+    ["+experiment=robust"],  # 25 conditions in one call
+    ["sim.duration=2", "sim.dt=0.004"],
+])
+def test_every_kernel_option_is_bit_identical(overrides):
+    experiment = "robust" if "+experiment=robust" in overrides else "paper"
+    problem = fpid.Problem(fpid.compose(experiment, [o for o in overrides if not o.startswith("+")]))
+    X = np.vstack([problem.baseline, random_particles(problem, 2 * LANES + 3, 4)])  # a short last block too
+    reference, fast = reference_and_fast(problem, X)
+    np.testing.assert_array_equal(fast, reference)
+
+
+@pytest.mark.parametrize("count", [1, LANES - 1, LANES + 1])
+def test_partial_blocks_give_the_same_rows(problem, count):
+    X = random_particles(problem, count, 5)
+    reference, fast = reference_and_fast(problem, X)
+    np.testing.assert_array_equal(fast, reference)
+
+
+def test_another_plant_order_falls_back_to_the_reference():
+    problem = fpid.Problem(fpid.compose("paper", ["plant.den=[1.0,10.0997,8.3879,0.0]", "plant.num=[5.226,35.2459]",
+                                                 "~plant.deviation.den_s3"]))
+    assert not problem.fast and problem.raw_metrics(problem.baseline).shape == (1, 1, 8)
