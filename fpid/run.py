@@ -1,5 +1,6 @@
 """The Hydra app: `python -m fpid.run +experiment=paper` tunes, compares and writes one run."""
 
+import os
 import shutil
 import signal
 import sys
@@ -85,6 +86,47 @@ def write_front(problem: Problem, result, directory: Path, draw: bool, eq7: pd.S
     figures.save(figures.front_steps_figure(traces), directory / "figures" / "pareto_steps.png")
 
 
+def draw_figures(directory: Path, traces: dict, history: pd.DataFrame, u_max: float) -> None:
+    """figures/*.png of one run (matplotlib is imported only here)."""
+    from fpid import figures
+
+    figures.write_figures(directory, traces, history, u_max)
+
+
+def _child(target, args) -> None:
+    """A background job: Ctrl-C is the parent's, and the job dies with the parent."""
+    from fpid.evaluate import _die_with_parent
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _die_with_parent(os.getppid())
+    target(*args)
+
+
+def background(target, *args):
+    """target(*args) in a forked process (where fork exists; else in this one, and None back)."""
+    import multiprocessing
+
+    if "fork" not in multiprocessing.get_all_start_methods():
+        target(*args)
+        return None
+    process = multiprocessing.get_context("fork").Process(target=_child, args=(target, args), daemon=True)
+    process.start()
+    return process
+
+
+def finish(process, what: str) -> None:
+    """Wait for a background job; RunFileError when it failed (its traceback is on stderr)."""
+    try:
+        process.join()
+    except BaseException:
+        process.terminate()
+        raise
+    if process.exitcode != 0:
+        raise store.RunFileError(f"{what}: the background process failed (exit code {process.exitcode}; its "
+                                 "traceback is above)")
+
+
 def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     """Tune and compare the three controllers, write every run file into directory; metrics back."""
     directory = Path(directory)
@@ -127,16 +169,17 @@ def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     params.insert(0, "controller", names)
     store.write_table(result.history, directory / "history.parquet")
     store.write_table(result.timing, directory / "timing.parquet")
+    drawing = None
     if cfg.get("traces", True) or cfg.get("figures", True):
         traces = {name: problem.simulate(parameters[name]) for name in names}
+        if cfg.get("figures", True):  # drawn in a child process while this one writes the other files
+            drawing = background(draw_figures, directory, traces, result.history, problem.settings.controller.u_max)
         if cfg.get("traces", True):
             store.write_traces(traces, directory / "traces.mcap")
-        if cfg.get("figures", True):
-            from fpid import figures  # matplotlib: only when figures are drawn
-
-            figures.write_figures(directory, traces, result.history, problem.settings.controller.u_max)
     store.write_table(params, directory / "params.parquet")
     store.write_table(metrics, directory / "metrics.parquet")
+    if drawing is not None:
+        finish(drawing, "figures")
     print(comparison_table(metrics, params, paper_condition(problem.settings)))
     if robust_text is not None:
         print("robust tuning (J: the aggregate over fitness.scenarios; nominal J: the run's own condition only)")

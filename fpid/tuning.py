@@ -17,6 +17,8 @@ from fpid.optimizers import make_optimizer
 from fpid.problem import Problem
 from fpid.pso import rank
 
+CHECKPOINT_SECONDS = 1.0  # a checkpoint after the first batch, then at most once a second, and on any exit
+
 
 @dataclass
 class TuneResult:
@@ -95,6 +97,7 @@ def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = N
     for frame in frames:
         best = incumbent(best, frame, settings.constraints)
     timing: list[dict] = []
+    saved, saved_at = len(frames), time.perf_counter()  # batches in the checkpoint file, and when
     own_evaluator = evaluator is None
     evaluator = evaluator or Evaluator(problem, problem.settings.workers)
     try:
@@ -115,11 +118,18 @@ def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = N
                 optimizer.tell(frame)
             timing.append({"iteration": len(frames) - 1, "evaluations": len(X), "evaluate_s": evaluating,
                            "ask_tell_s": asking + time.perf_counter() - started})
-            if checkpoint is not None:
+            if checkpoint is not None and (saved == 0 or time.perf_counter() - saved_at >= CHECKPOINT_SECONDS):
                 store.write_checkpoint(frames, digest, checkpoint)
+                saved, saved_at = len(frames), time.perf_counter()
             best = incumbent(best, frame, settings.constraints)
             if on_batch is not None:
                 on_batch(evaluations, best.iloc[0])
+        if checkpoint is not None and len(frames) > saved:
+            store.write_checkpoint(frames, digest, checkpoint)
+    except BaseException:  # an interrupt, a dead pool, a failing callback: keep every completed batch
+        if checkpoint is not None and len(frames) > saved:
+            store.write_checkpoint(frames, digest, checkpoint)
+        raise
     finally:
         if own_evaluator:
             evaluator.close()
