@@ -53,6 +53,8 @@ hydra:
       Analysis: python -m analysis.{calibrate, aggregate, robustness, optimizers, pareto, runs, open_choices} --help
       The composed config (--cfg job to print it):
       $CONFIG
+  sweeper:  # Hydra's basic sweeper, composing one job per distinct group choice before launching, not every job
+    _target_: hydra_plugins.fpid_sweeper.fpid_sweeper.FpidSweeper
   callbacks:
     validate_sweep:  # every job of a sweep is validated before the first one runs
       _target_: fpid.sweep_check.ValidateSweep

@@ -210,6 +210,15 @@ def test_a_bad_value_in_any_sweep_job_stops_the_sweep_before_it_starts(tmp_path)
     assert not directory.exists()
 
 
+def test_a_bad_group_choice_in_a_later_sweep_job_stops_the_sweep_before_it_starts(tmp_path):
+    directory = tmp_path / "sweep"
+    process = app("-m", "+experiment=paper", "seed=0,1", "optimizer=pso,nosuch", "progress=false",
+                  f"hydra.sweep.dir={directory}")
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode != 0 and "nosuch" in stderr
+    assert not list(directory.glob("*/metrics.parquet"))
+
+
 def test_interrupt_before_the_first_iteration_says_there_is_nothing_to_resume(tmp_path):
     directory = tmp_path / "early"
     process = app("+experiment=paper", "sim.duration=2000", "progress=false", f"hydra.run.dir={directory}")

@@ -1,0 +1,28 @@
+"""Hydra's basic sweeper, validating one job per distinct set of config-group choices instead of every job."""
+
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.override_parser.overrides_parser import OverridesParser
+
+
+class FpidSweeper(BasicSweeper):
+    """The basic sweeper; a seed sweep of 25 jobs composes its config once before launching, not 25 times.
+
+    Jobs that choose the same config groups and override the same keys differ only in values, which
+    fpid.sweep_check.ValidateSweep checks for every job; one of them composed stands for all.
+    """
+
+    def validate_batch_is_legal(self, batch) -> None:
+        """Compose one job of each distinct (group choices, overridden keys) in the batch."""
+        loader = self.hydra_context.config_loader
+        parser = OverridesParser.create()
+        seen = set()
+        for overrides in batch:
+            signature = []
+            for override in parser.parse_overrides(list(overrides)):
+                key = override.key_or_group
+                group = loader.repository.group_exists(key.lstrip("+~"))
+                signature.append((key, override.get_value_element_as_str() if group else None))
+            signature = tuple(sorted(signature))
+            if signature not in seen:
+                seen.add(signature)
+                loader.load_sweep_config(self.config, list(overrides))
