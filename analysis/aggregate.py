@@ -26,7 +26,7 @@ from fpid.config import Settings
 from fpid.report import PAPER, paper_condition
 
 DEFAULT = "(not set)"  # the label of a swept key a run did not override
-IGNORED_KEYS = ("seed", "resume", "workers", "progress", "debug", "figures", "traces")  # never change a result
+IGNORED_KEYS = ("seed", "resume", "overwrite", "workers", "progress", "debug", "figures", "traces")  # never change a result
 
 
 def collect(sweep_dir) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:

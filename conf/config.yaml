@@ -11,7 +11,8 @@ defaults:
 experiment_name: default
 seed: 0          # every random choice (swarm, sensor noise) flows from this
 workers: 2       # processes evaluating the swarm
-resume: false    # continue from checkpoint.* in hydra.run.dir
+resume: false    # continue from checkpoint.* in hydra.run.dir (or every unfinished job of hydra.sweep.dir)
+overwrite: false # replace a hydra.run.dir / hydra.sweep.dir that holds results (refused otherwise)
 debug: false     # show tracebacks for configuration errors
 progress: true   # progress bar over the optimizer's evaluations
 figures: true    # figures/*.png (false for large sweeps)
@@ -42,7 +43,7 @@ hydra:
       Groups (pick with GROUP=NAME)
       $APP_CONFIG_GROUPS
       Main keys
-        seed, workers, resume, debug, progress, figures, traces, memory_limit_gb
+        seed, workers, resume, overwrite, debug, progress, figures, traces, memory_limit_gb
         sim.{dt, duration, step, step_time, staircase, disturbance.*}
         controller.{kp0, ki0, kd0, ke, kec, ku, output_scales.*, u_max, derivative_filter, derivative_kick,
                     command_rate, prefilter, anti_windup, tracking_time}

@@ -22,6 +22,7 @@ from fpid.problem import Problem
 from fpid.provenance import RunLock, RunRecord
 from fpid.report import comparison_table, paper_condition
 from fpid.tuning import tune
+from fpid.used_folder import check_folder
 
 
 class Interrupted(Exception):
@@ -127,12 +128,30 @@ def finish(process, what: str) -> None:
                                  "traceback is above)")
 
 
+def warn_about(problem: Problem) -> None:
+    """Lines on stderr for settings that run but mislead: more workers than cores, a baseline that never settles."""
+    workers, cores = problem.settings.workers, os.cpu_count() or 1
+    if workers > cores:
+        print(f"fpid: warning: workers={workers} on a machine with {cores} cores: the extra workers only share "
+              "them (and each holds a copy of the problem)", file=sys.stderr)
+    base = problem.evaluate(problem.baseline).iloc[0]
+    if not base.stable:
+        print(f"fpid: warning: the baseline fuzzy PID is not stable within sim.duration = "
+              f"{problem.settings.sim.duration:g} s (Ts {base.Ts:.3g} s): every J is normalised by an unsettled "
+              "response; lengthen sim.duration", file=sys.stderr)
+
+
 def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     """Tune and compare the three controllers, write every run file into directory; metrics back."""
     directory = Path(directory)
     problem = Problem(cfg)
     resume = bool(cfg.get("resume", False))
     optimizer = problem.settings.optimizer
+    warn_about(problem)
+    size = store.checkpoint_size(directory) if resume else None
+    if size is not None:
+        print(f"fpid: resuming {directory} after batch {size[0]} ({size[1]} of {optimizer.budget} evaluations "
+              "done)", file=sys.stderr)
     bar = progress_bar(optimizer.budget, optimizer.name, bool(cfg.get("progress", True)))
 
     def report(evaluations, best):
@@ -266,7 +285,7 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    moved = renamed_key(sys.argv[1:])
+    moved = renamed_key(sys.argv[1:]) or check_folder(sys.argv[1:])
     if moved:
         print(f"fpid: error: {moved}", file=sys.stderr)
         sys.exit(2)

@@ -100,17 +100,46 @@ def read_traces(path: Path) -> dict[str, pd.DataFrame]:
     return {name: pd.DataFrame(values, columns=list(TRACE_FIELDS)) for name, values in rows.items()}
 
 
-def write_checkpoint(frames: list[pd.DataFrame], digest: str, directory: Path) -> None:
+def write_checkpoint(frames: list[pd.DataFrame], digest: str, directory: Path, settings: dict | None = None) -> None:
     """The history so far (checkpoint.parquet) and what it holds (checkpoint.json), each written atomically."""
     directory = Path(directory)
     table = pd.concat(frames, ignore_index=True)
     write_table(table, directory / CHECKPOINT_TABLE)
-    note = {"digest": digest, "batches": len(frames), "evaluations": len(table)}
+    note = {"digest": digest, "batches": len(frames), "evaluations": len(table), "settings": settings}
     with atomic_path(directory / CHECKPOINT) as temporary:
         Path(temporary).write_text(json.dumps(note))
 
 
-def read_checkpoint(directory: Path, digest: str | None = None) -> list[pd.DataFrame]:
+def flatten(tree, prefix: str = "") -> dict:
+    """Nested mappings as {dotted.key: value}."""
+    if not isinstance(tree, dict):
+        return {prefix: tree}
+    flat = {}
+    for key, value in tree.items():
+        flat.update(flatten(value, f"{prefix}.{key}" if prefix else str(key)))
+    return flat
+
+
+def differences(saved: dict | None, current: dict | None, shown: int = 3) -> str:
+    """': key (a there, b now), ...' for the settings that differ, or '' when unknown."""
+    if not saved or not current:
+        return ""
+    old, new = flatten(saved), flatten(current)
+    keys = sorted(key for key in old.keys() | new.keys() if old.get(key) != new.get(key))
+    listed = ", ".join(f"{key} ({old.get(key)!r} there, {new.get(key)!r} now)" for key in keys[:shown])
+    return f": {listed}" + (f" and {len(keys) - shown} more" if len(keys) > shown else "") if keys else ""
+
+
+def checkpoint_size(directory: Path) -> tuple[int, int] | None:
+    """(batches, evaluations) a checkpoint holds, or None without a readable one."""
+    try:
+        note = json.loads((Path(directory) / CHECKPOINT).read_text())
+        return int(note["batches"]), int(note["evaluations"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def read_checkpoint(directory: Path, digest: str | None = None, settings: dict | None = None) -> list[pd.DataFrame]:
     """The recorded batches of a checkpoint; RunFileError when missing, damaged, old (pickle) or of other settings."""
     directory = Path(directory)
     path = directory / CHECKPOINT
@@ -125,8 +154,8 @@ def read_checkpoint(directory: Path, digest: str | None = None) -> list[pd.DataF
     except (ValueError, KeyError, TypeError) as error:
         raise RunFileError(f"{path}: unreadable checkpoint ({error.__class__.__name__})") from None
     if digest is not None and note.get("digest") != digest:
-        raise ValueError(f"resume: {path} was written with other settings; repeat the interrupted run's overrides "
-                         "exactly")
+        raise ValueError(f"resume: {path} was written with other settings{differences(note.get('settings'), settings)}"
+                         "; repeat the interrupted run's overrides exactly")
     table = read_table(directory / CHECKPOINT_TABLE).iloc[:evaluations]  # the table may be one batch ahead
     if len(table) < evaluations:
         raise RunFileError(f"{directory / CHECKPOINT_TABLE}: holds {len(table)} of {evaluations} evaluations")

@@ -44,12 +44,16 @@ def history_rows(problem: Problem, batch: int, first: int, X: np.ndarray, scored
     return pd.concat([frame, scored.reset_index(drop=True)], axis=1)
 
 
-def settings_digest(problem: Problem) -> str:
-    """Hash of everything that shapes the tuning result (not workers): resume refuses a mismatch."""
+def settings_record(problem: Problem) -> dict:
+    """Everything that shapes the tuning result (not workers), as plain JSON values."""
     parts = asdict(problem.settings)
     parts.pop("workers")
-    text = json.dumps(parts, sort_keys=True, default=lambda value: np.asarray(value).tolist())
-    return hashlib.sha256(text.encode()).hexdigest()
+    return json.loads(json.dumps(parts, sort_keys=True, default=lambda value: np.asarray(value).tolist()))
+
+
+def settings_digest(problem: Problem) -> str:
+    """Hash of settings_record: resume refuses a mismatch."""
+    return hashlib.sha256(json.dumps(settings_record(problem), sort_keys=True).encode()).hexdigest()
 
 
 def best_row(history: pd.DataFrame, constraints: str) -> int:
@@ -87,10 +91,10 @@ def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = N
     settings = problem.settings.optimizer
     generator, _ = signals.random_streams(problem.settings.seed)
     optimizer = make_optimizer(problem, generator)
-    digest = settings_digest(problem)
+    digest, record = settings_digest(problem), settings_record(problem)
     frames: list[pd.DataFrame] = []
     if resume:
-        frames = store.read_checkpoint(checkpoint, digest)
+        frames = store.read_checkpoint(checkpoint, digest, settings_record(problem))
         replay(optimizer, frames, settings.name)
     evaluations = sum(len(frame) for frame in frames)
     best = None
@@ -119,16 +123,16 @@ def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = N
             timing.append({"iteration": len(frames) - 1, "evaluations": len(X), "evaluate_s": evaluating,
                            "ask_tell_s": asking + time.perf_counter() - started})
             if checkpoint is not None and (saved == 0 or time.perf_counter() - saved_at >= CHECKPOINT_SECONDS):
-                store.write_checkpoint(frames, digest, checkpoint)
+                store.write_checkpoint(frames, digest, checkpoint, record)
                 saved, saved_at = len(frames), time.perf_counter()
             best = incumbent(best, frame, settings.constraints)
             if on_batch is not None:
                 on_batch(evaluations, best.iloc[0])
         if checkpoint is not None and len(frames) > saved:
-            store.write_checkpoint(frames, digest, checkpoint)
+            store.write_checkpoint(frames, digest, checkpoint, record)
     except BaseException:  # an interrupt, a dead pool, a failing callback: keep every completed batch
         if checkpoint is not None and len(frames) > saved:
-            store.write_checkpoint(frames, digest, checkpoint)
+            store.write_checkpoint(frames, digest, checkpoint, record)
         raise
     finally:
         if own_evaluator:

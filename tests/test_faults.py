@@ -283,3 +283,52 @@ def test_a_problem_too_large_for_memory_is_refused_in_one_line(tmp_path):
     assert not directory.exists()
     with pytest.raises(ValueError, match="memory_limit_gb"):
         Problem(fpid.compose("paper", ["sim.duration=20", "memory_limit_gb=0.001"]))
+
+
+QUICK = ["+experiment=paper", "optimizer.budget=12", "optimizer.swarm_size=4", "progress=false", "figures=false",
+         "traces=false", "workers=1"]
+
+
+def test_a_used_run_folder_is_refused_unless_resume_or_overwrite(tmp_path):
+    directory = tmp_path / "run"
+    first = app(*QUICK, f"hydra.run.dir={directory}")
+    assert first.wait(timeout=120) == 0
+    written = (directory / "metrics.parquet").stat().st_mtime_ns
+    again = app(*QUICK, f"hydra.run.dir={directory}")
+    _, stderr = again.communicate(timeout=120)
+    assert again.returncode == 2 and "holds a previous run's results" in stderr and "overwrite=true" in stderr
+    assert (directory / "metrics.parquet").stat().st_mtime_ns == written
+    replaced = app(*QUICK, f"hydra.run.dir={directory}", "overwrite=true")
+    assert replaced.wait(timeout=120) == 0
+    assert (directory / "metrics.parquet").stat().st_mtime_ns != written
+
+
+def test_a_refused_resume_names_the_setting_that_differs(tmp_path):
+    from fpid.tuning import tune
+
+    cfg = fpid.compose("paper", ["optimizer.budget=12", "optimizer.swarm_size=4"])
+    tune(cfg, checkpoint=tmp_path)
+    other = fpid.compose("paper", ["optimizer.budget=12", "optimizer.swarm_size=4", "fitness.weights.itae=2.0"])
+    with pytest.raises(ValueError, match=r"fitness\.weights\.itae \(1\.0 there, 2\.0 now\)"):
+        tune(other, checkpoint=tmp_path, resume=True)
+
+
+def test_misleading_settings_are_warned_about(tmp_path):
+    process = app(*QUICK[:-1], "workers=3", "sim.duration=1.5", f"hydra.run.dir={tmp_path / 'run'}")
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 0
+    assert "workers=3 on a machine with" in stderr or (os.cpu_count() or 1) >= 3
+    assert "baseline fuzzy PID is not stable within sim.duration = 1.5 s" in stderr
+
+
+def test_a_resume_says_where_it_continues(tmp_path):
+    directory = tmp_path / "interrupted"
+    process = app(*LONG, f"hydra.run.dir={directory}")
+    wait_for(directory / store.CHECKPOINT)
+    process.send_signal(signal.SIGINT)
+    process.communicate(timeout=60)
+    batches, evaluations = store.checkpoint_size(directory)
+    resumed = app(*LONG, f"hydra.run.dir={directory}", "resume=true", "figures=false", "traces=false")
+    _, stderr = resumed.communicate(timeout=300)
+    assert resumed.returncode == 0, stderr[-2000:]
+    assert f"resuming {directory} after batch {batches} ({evaluations} of 6030 evaluations done)" in stderr
