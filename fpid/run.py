@@ -67,10 +67,10 @@ def write_front(problem: Problem, result, directory: Path, draw: bool, eq7: pd.S
     result.history["hypervolume"] = pareto.hypervolume_by_batch(result.history, problem, objectives)
     front = pareto.front(result.history, problem, objectives)
     store.write_table(front, directory / "pareto.parquet")
-    print(f"Pareto front: {len(front)} feasible non-dominated points, hypervolume "
+    say(directory, f"Pareto front: {len(front)} feasible non-dominated points, hypervolume "
           f"{result.history.hypervolume.iloc[-1]:.4f} (objectives / baseline, reference {pareto.REFERENCE})")
     better = front[(front.ITAE < 0.99 * eq7.ITAE) & (front.Eu < 0.99 * eq7.Eu)]
-    print(f"eq. 7 optimum (PSO, same seed): ITAE {eq7.ITAE:.4g}, Eu {eq7.Eu:.5g}; front points better in both by "
+    say(directory, f"eq. 7 optimum (PSO, same seed): ITAE {eq7.ITAE:.4g}, Eu {eq7.Eu:.5g}; front points better in both by "
           f"over 1 %: {len(better)}" + (f" (best ITAE {better.ITAE.min():.4g} at Eu {better.loc[better.ITAE.idxmin(), 'Eu']:.5g})"
                                        if len(better) else ""))
     if not draw or front.empty:
@@ -85,6 +85,15 @@ def write_front(problem: Problem, result, directory: Path, draw: bool, eq7: pd.S
     traces = {f"{objectives[0]} {front[objectives[0]].iloc[i]:.3g}, {objectives[1]} {front[objectives[1]].iloc[i]:.4g}":
               problem.simulate(front.loc[i, list(problem.names)].to_numpy(dtype=float)) for i in picks}
     figures.save(figures.front_steps_figure(traces), directory / "figures" / "pareto_steps.png")
+
+
+def say(directory: Path, text: str, stream=None) -> None:
+    """Print text (to stdout, or stream) and append it to the run's run.log, which keeps the console's record."""
+    print(text, file=stream or sys.stdout)
+    log = Path(directory) / "run.log"
+    if log.parent.is_dir():
+        with open(log, "a") as handle:
+            handle.write(text + "\n")
 
 
 def draw_figures(directory: Path, traces: dict, history: pd.DataFrame, u_max: float) -> None:
@@ -128,17 +137,17 @@ def finish(process, what: str) -> None:
                                  "traceback is above)")
 
 
-def warn_about(problem: Problem) -> None:
+def warn_about(problem: Problem, directory: Path) -> None:
     """Lines on stderr for settings that run but mislead: more workers than cores, a baseline that never settles."""
     workers, cores = problem.settings.workers, os.cpu_count() or 1
     if workers > cores:
-        print(f"fpid: warning: workers={workers} on a machine with {cores} cores: the extra workers only share "
-              "them (and each holds a copy of the problem)", file=sys.stderr)
+        say(directory, f"fpid: warning: workers={workers} on a machine with {cores} cores: the extra workers only "
+            "share them (and each holds a copy of the problem)", sys.stderr)
     base = problem.evaluate(problem.baseline).iloc[0]
     if not base.stable:
-        print(f"fpid: warning: the baseline fuzzy PID is not stable within sim.duration = "
-              f"{problem.settings.sim.duration:g} s (Ts {base.Ts:.3g} s): every J is normalised by an unsettled "
-              "response; lengthen sim.duration", file=sys.stderr)
+        say(directory, f"fpid: warning: the baseline fuzzy PID is not stable within sim.duration = "
+            f"{problem.settings.sim.duration:g} s (Ts {base.Ts:.3g} s): every J is normalised by an unsettled "
+            "response; lengthen sim.duration", sys.stderr)
 
 
 def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
@@ -147,11 +156,11 @@ def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     problem = Problem(cfg)
     resume = bool(cfg.get("resume", False))
     optimizer = problem.settings.optimizer
-    warn_about(problem)
+    warn_about(problem, directory)
     size = store.checkpoint_size(directory) if resume else None
     if size is not None:
-        print(f"fpid: resuming {directory} after batch {size[0]} ({size[1]} of {optimizer.budget} evaluations "
-              "done)", file=sys.stderr)
+        say(directory, f"fpid: resuming {directory} after batch {size[0]} ({size[1]} of {optimizer.budget} "
+            "evaluations done)", sys.stderr)
     bar = progress_bar(optimizer.budget, optimizer.name, bool(cfg.get("progress", True)))
 
     def report(evaluations, best):
@@ -199,11 +208,11 @@ def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     store.write_table(metrics, directory / "metrics.parquet")
     if drawing is not None:
         finish(drawing, "figures")
-    print(comparison_table(metrics, params, paper_condition(problem.settings)))
+    say(directory, comparison_table(metrics, params, paper_condition(problem.settings)))
     if robust_text is not None:
-        print("robust tuning (J: the aggregate over fitness.scenarios; nominal J: the run's own condition only)")
-        print(robust_text)
-    print(f"run written to {directory}")
+        say(directory, "robust tuning (J: the aggregate over fitness.scenarios; nominal J: the run's own condition "
+            "only)\n" + robust_text)
+    say(directory, f"run written to {directory}")
     return metrics
 
 
@@ -268,15 +277,15 @@ def main(cfg: DictConfig) -> None:
     except (ValueError, store.RunFileError) as error:
         if debug:
             traceback.print_exc()
-        print(f"fpid: error: {error}", file=sys.stderr)
+        say(directory, f"fpid: error: {error}", sys.stderr)
         _end(record, "failed", directory, resume)
         sys.exit(2)
     except WorkerError as error:
-        print(f"fpid: error: {error}; resume with hydra.run.dir={directory} resume=true", file=sys.stderr)
+        say(directory, f"fpid: error: {error}; resume with hydra.run.dir={directory} resume=true", sys.stderr)
         _end(record, "failed", directory, resume=True)
         sys.exit(1)
     except (Interrupted, KeyboardInterrupt) as error:
-        print(f"\nfpid: {interrupt_message(directory, str(error) or 'SIGINT', sweep_dir)}", file=sys.stderr)
+        say(directory, f"\nfpid: {interrupt_message(directory, str(error) or 'SIGINT', sweep_dir)}", sys.stderr)
         _end(record, "interrupted", directory, resume or (directory / store.CHECKPOINT).is_file())
         sys.exit(130)
     finally:

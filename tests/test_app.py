@@ -38,6 +38,8 @@ def test_every_file_is_written(run_dir):
     for name in ("step_response", "control_input", "convergence", "membership", "surfaces"):
         assert (run_dir / "figures" / f"{name}.png").stat().st_size > 1000
     assert not list(run_dir.rglob("*.tmp"))
+    log = (run_dir / "run.log").read_text()  # the console's record
+    assert "paper table" in log and "tuned parameters" in log and f"run written to {run_dir}" in log
 
 
 def test_run_reads_back(run_dir):

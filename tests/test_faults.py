@@ -216,7 +216,7 @@ def test_a_bad_group_choice_in_a_later_sweep_job_stops_the_sweep_before_it_start
                   f"hydra.sweep.dir={directory}")
     _, stderr = process.communicate(timeout=120)
     assert process.returncode != 0 and "nosuch" in stderr
-    assert not list(directory.glob("*/metrics.parquet"))
+    assert not directory.exists()  # not even a folder holding only multirun.yaml
 
 
 def test_interrupt_before_the_first_iteration_says_there_is_nothing_to_resume(tmp_path):

@@ -1,5 +1,8 @@
 """Hydra's basic sweeper, validating one job per distinct set of config-group choices instead of every job."""
 
+import shutil
+from pathlib import Path
+
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
 
@@ -25,4 +28,14 @@ class FpidSweeper(BasicSweeper):
             signature = tuple(sorted(signature))
             if signature not in seen:
                 seen.add(signature)
-                loader.load_sweep_config(self.config, list(overrides))
+                try:
+                    loader.load_sweep_config(self.config, list(overrides))
+                except Exception:
+                    self._drop_empty_sweep_dir()
+                    raise
+
+    def _drop_empty_sweep_dir(self) -> None:
+        """A sweep that fails before its first job leaves no folder holding only multirun.yaml."""
+        folder = Path(self.config.hydra.sweep.dir)
+        if folder.is_dir() and [entry.name for entry in folder.iterdir()] == ["multirun.yaml"]:
+            shutil.rmtree(folder)
