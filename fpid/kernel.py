@@ -27,6 +27,36 @@ def integrate(integral, error, raw, u, u_max, ki, dt, back_calculation, tracking
     return integral + error * dt
 
 
+@njit(cache=True, inline="always")
+def command_scale(measured, settling_band):
+    """Final command (m), its size for OS (m), the settling band (m), its sign and the divergence bound (m)."""
+    final = measured[measured.shape[0] - 1]
+    scale = abs(final) if final != 0.0 else 1.0
+    return final, scale, settling_band * scale, 1.0 if final >= 0.0 else -1.0, DIVERGENCE_BOUND * max(1.0, scale)
+
+
+@njit(cache=True, inline="always")
+def final_metrics(row, itae, peak, energy, travel, saturated, diverged, last_outside, error_outside, error_after,
+                  crossings, band, scale, dt, n_samples, tail_start):
+    """The eight metrics of one particle into row (8,) from its accumulators at the end of the run."""
+    unsettled = diverged or last_outside == n_samples - 1
+    if unsettled:
+        settling = (n_samples - 1) * dt
+    elif last_outside < 0:
+        settling = 0.0
+    else:
+        settling = (last_outside + (error_outside - band) / (error_outside - error_after)) * dt
+    oscillating = last_outside >= tail_start and crossings >= TAIL_CROSSINGS
+    row[0] = itae
+    row[1] = settling
+    row[2] = max(0.0, peak) / scale
+    row[3] = energy
+    row[4] = saturated / (n_samples - 1)
+    row[5] = 1.0 if diverged else 0.0
+    row[6] = travel
+    row[7] = 0.0 if unsettled or oscillating else 1.0
+
+
 @njit(cache=True)
 def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturation_fraction, settling_band,
                 derivative_kick, back_calculation, tracking_time, command, reference, disturbance, noise,
@@ -42,7 +72,6 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
     n_states = A.shape[1]
     record = traces.shape[0] == n_particles
     saturation_level = saturation_fraction * u_max
-    duration = (n_samples - 1) * dt
     tail_start = n_samples - 1 - int(TAIL_SHARE * (n_samples - 1))
     filter_gain = 1.0 / (filter_time + dt)
     corrections = np.zeros((LANES, 3))
@@ -67,11 +96,7 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
     for s in range(n_scenarios):
         As, Bs, Cs = A[s], B[s], C[s]
         target, measured, drive_extra = command[s], reference[s], disturbance[s]
-        final = measured[n_samples - 1]
-        scale = abs(final) if final != 0.0 else 1.0
-        band = settling_band * scale
-        direction = 1.0 if final >= 0.0 else -1.0
-        bound = DIVERGENCE_BOUND * max(1.0, scale)
+        final, scale, band, direction, bound = command_scale(measured, settling_band)
         for first in range(0, n_particles, LANES):
             lanes = min(LANES, n_particles - first)
             for lane in range(lanes):
@@ -171,22 +196,6 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
                     for i in range(n_states):
                         x[lane, i] = x_next[i]
             for lane in range(lanes):
-                p = first + lane
-                unsettled = diverged[lane] or last_outside[lane] == n_samples - 1
-                if unsettled:
-                    settling = duration
-                elif last_outside[lane] < 0:
-                    settling = 0.0
-                else:
-                    excess = error_outside[lane] - band
-                    settling = (last_outside[lane] + excess / (error_outside[lane] - error_after[lane])) * dt
-                oscillating = last_outside[lane] >= tail_start and crossings[lane] >= TAIL_CROSSINGS
-                row = metrics[p, s]
-                row[0] = itae[lane]
-                row[1] = settling
-                row[2] = max(0.0, peak[lane]) / scale
-                row[3] = energy[lane]
-                row[4] = saturated[lane] / (n_samples - 1)
-                row[5] = 1.0 if diverged[lane] else 0.0
-                row[6] = travel[lane]
-                row[7] = 0.0 if unsettled or oscillating else 1.0
+                final_metrics(metrics[first + lane, s], itae[lane], peak[lane], energy[lane], travel[lane],
+                              saturated[lane], diverged[lane], last_outside[lane], error_outside[lane],
+                              error_after[lane], crossings[lane], band, scale, dt, n_samples, tail_start)

@@ -13,7 +13,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from fpid.fuzzy import CORNER_BITS
-from fpid.kernel import COMMAND_BOUND, DIVERGENCE_BOUND, TAIL_CROSSINGS, TAIL_SHARE
+from fpid.kernel import COMMAND_BOUND, TAIL_SHARE, command_scale, final_metrics
 
 LANES = 8  # particles per block: one AVX-512 register of doubles
 STATES = 4  # plant states, a compile-time constant: a plant of another order uses the reference kernel
@@ -66,7 +66,6 @@ def fast_closed_loop(theta, A, B, C, packed, constants, scales, dt, u_max, filte
     n_scenarios = reference.shape[0]
     n_samples = reference.shape[1]
     saturation_level = saturation_fraction * u_max
-    duration = (n_samples - 1) * dt
     tail_start = n_samples - 1 - int(TAIL_SHARE * (n_samples - 1))
     filter_gain = 1.0 / (filter_time + dt)
     mask = (1 << CORNER_BITS) - 1
@@ -92,11 +91,7 @@ def fast_closed_loop(theta, A, B, C, packed, constants, scales, dt, u_max, filte
         b0, b1, b2, b3 = B[s, 0], B[s, 1], B[s, 2], B[s, 3]
         h0, h1, h2, h3 = C[s, 0], C[s, 1], C[s, 2], C[s, 3]  # depth z = C x
         target, measured, drive_extra = command[s], reference[s], disturbance[s]
-        final = measured[n_samples - 1]
-        scale = abs(final) if final != 0.0 else 1.0
-        band = settling_band * scale
-        direction = 1.0 if final >= 0.0 else -1.0
-        bound = DIVERGENCE_BOUND * max(1.0, scale)
+        final, scale, band, direction, bound = command_scale(measured, settling_band)
         for first in range(0, n_particles, LANES):
             lanes = min(LANES, n_particles - first)
             for lane in range(LANES):
@@ -231,22 +226,6 @@ def fast_closed_loop(theta, A, B, C, packed, constants, scales, dt, u_max, filte
                     x[2 * LANES + lane] = n2 if keep else x2
                     x[3 * LANES + lane] = n3 if keep else x3
             for lane in range(lanes):
-                p = first + lane
-                unsettled = diverged[lane] == 1 or last_outside[lane] == n_samples - 1
-                if unsettled:
-                    settling = duration
-                elif last_outside[lane] < 0:
-                    settling = 0.0
-                else:
-                    excess = error_outside[lane] - band
-                    settling = (last_outside[lane] + excess / (error_outside[lane] - error_after[lane])) * dt
-                oscillating = last_outside[lane] >= tail_start and crossings[lane] >= TAIL_CROSSINGS
-                row = metrics[p, s]
-                row[0] = itae[lane]
-                row[1] = settling
-                row[2] = max(0.0, peak[lane]) / scale
-                row[3] = energy[lane]
-                row[4] = saturated[lane] / (n_samples - 1)
-                row[5] = 1.0 if diverged[lane] == 1 else 0.0
-                row[6] = travel[lane]
-                row[7] = 0.0 if unsettled or oscillating else 1.0
+                final_metrics(metrics[first + lane, s], itae[lane], peak[lane], energy[lane], travel[lane],
+                              saturated[lane], diverged[lane] == 1, last_outside[lane], error_outside[lane],
+                              error_after[lane], crossings[lane], band, scale, dt, n_samples, tail_start)
