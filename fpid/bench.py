@@ -98,17 +98,51 @@ def pool(problem: Problem, X: np.ndarray, repeats: int) -> None:
           f"(median of paired ratios {statistics.median(ratios):.2f}x)")
 
 
+def wall(command: list[str]) -> float:
+    """Wall time (s) of one command line run from the repository root; RuntimeError when it fails."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    start = time.perf_counter()
+    result = subprocess.run([sys.executable, *command], cwd=Path(__file__).resolve().parent.parent,
+                            capture_output=True, text=True)
+    if result.returncode != 0:
+        raise RuntimeError(f"{' '.join(command)}: exit {result.returncode}: {result.stderr[-500:]}")
+    return time.perf_counter() - start
+
+
+def runs(count: int, jobs: int) -> None:
+    """A warm paper run (figures and traces on), count times, and a jobs-seed sweep as the README recommends."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        times = [wall(["-m", "fpid.run", "+experiment=paper", "progress=false", f"hydra.run.dir={folder}/run{i}"])
+                 for i in range(count + 1)][1:]  # the first warms the caches
+        print(f"warm paper run (figures and traces): median {statistics.median(times):.2f} s of {count} "
+              f"(range {min(times):.2f}-{max(times):.2f})")
+        if jobs:
+            took = wall(["-m", "fpid.run", "-m", "+experiment=paper", f"seed=range(0,{jobs})", "figures=false",
+                         "traces=false", "progress=false", "workers=1", "hydra/launcher=joblib",
+                         "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={folder}/sweep"])
+            print(f"{jobs}-job seed sweep (joblib, 2 jobs at a time, workers=1): {took:.1f} s wall")
+
+
 def main(argv=None) -> None:
     """Print the kernels side by side, the scenario batch and the evaluator speed-up."""
     parser = argparse.ArgumentParser(prog="python -m fpid.bench", description=__doc__)
     parser.add_argument("--particles", type=int, nargs="+", default=[256, 1024])
     parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--warm-runs", type=int, default=0, help="also time this many warm paper runs")
+    parser.add_argument("--sweep-jobs", type=int, default=0, help="with --warm-runs: also time a seed sweep of this size")
     args = parser.parse_args(argv)
     problem = Problem(compose("paper"))
     kernels(problem, args.particles, args.repeats)
     X = np.random.default_rng(0).uniform(*problem.bounds.T, (args.particles[0], 6))
     scenarios(X, args.repeats)
     pool(problem, X, args.repeats)
+    if args.warm_runs:
+        runs(args.warm_runs, args.sweep_jobs)
 
 
 if __name__ == "__main__":

@@ -91,9 +91,11 @@ def say(directory: Path, text: str, stream=None) -> None:
     """Print text (to stdout, or stream) and append it to the run's run.log, which keeps the console's record."""
     print(text, file=stream or sys.stdout)
     log = Path(directory) / "run.log"
-    if log.parent.is_dir():
+    try:
         with open(log, "a") as handle:
             handle.write(text + "\n")
+    except OSError:  # a full disk or a removed folder: the console still has the line
+        return
 
 
 def draw_figures(directory: Path, traces: dict, history: pd.DataFrame, u_max: float) -> None:

@@ -1,4 +1,4 @@
-"""Before Hydra writes anything: refuse a run or sweep folder that holds results, unless resume or overwrite."""
+"""Before Hydra writes anything: refuse a folder that cannot be created, or holds results (unless resume or overwrite)."""
 
 import shutil
 from pathlib import Path
@@ -36,6 +36,10 @@ def check_folder(argv: list[str]) -> str | None:
     if given is None:  # the default folders carry the time: never one in use
         return None
     folder = Path(given)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)  # an unwritable place fails here, in one line, not in Hydra
+    except OSError as error:
+        return f"{key}={folder}: cannot create it ({error.strerror or error})"
     if not holds_results(folder) or _true(_value(argv, "resume")):
         return None
     if _true(_value(argv, "overwrite")):

@@ -332,3 +332,22 @@ def test_a_resume_says_where_it_continues(tmp_path):
     _, stderr = resumed.communicate(timeout=300)
     assert resumed.returncode == 0, stderr[-2000:]
     assert f"resuming {directory} after batch {batches} ({evaluations} of 6030 evaluations done)" in stderr
+
+
+def test_a_failing_write_gives_one_clear_error_and_no_half_file(tmp_path, monkeypatch):
+    import errno
+
+    def full_disk(self, path, **options):
+        Path(path).write_bytes(b"PAR1 half")  # some bytes reach the disk, then it is full
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(pd.DataFrame, "to_parquet", full_disk)
+    with pytest.raises(store.RunWriteError, match=r"metrics\.parquet: cannot write \(No space left on device\)"):
+        store.write_table(pd.DataFrame({"a": [1.0]}), tmp_path / "metrics.parquet")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_run_folder_that_cannot_be_created_is_one_line(tmp_path):
+    process = app(*QUICK, "hydra.run.dir=/proc/fpid-cannot-exist/run")
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 2 and "cannot create it" in stderr and len(stderr.strip().splitlines()) == 1
