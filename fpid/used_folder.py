@@ -1,6 +1,8 @@
 """Before Hydra writes anything: refuse a folder that cannot be created, or holds results (unless resume or overwrite)."""
 
+import os
 import shutil
+import tempfile
 from pathlib import Path
 
 RESULTS = ("metrics.parquet", "checkpoint.json", "history.parquet")  # what a run leaves that a new one would bury
@@ -28,6 +30,18 @@ def holds_results(folder: Path) -> bool:
         (job / name).is_file() for job in folder.iterdir() if job.is_dir() for name in RESULTS)
 
 
+def not_writable(folder: Path) -> str | None:
+    """Why folder cannot be created or written in (tried with a scratch folder in its nearest existing parent)."""
+    parent = folder
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".fpid-check-", dir=parent))
+    except OSError as error:
+        return error.strerror or str(error)
+    return None
+
+
 def check_folder(argv: list[str]) -> str | None:
     """None when the command may go on (removing the folder first with overwrite=true); else one line why not."""
     multirun = "-m" in argv or "--multirun" in argv
@@ -36,10 +50,9 @@ def check_folder(argv: list[str]) -> str | None:
     if given is None:  # the default folders carry the time: never one in use
         return None
     folder = Path(given)
-    try:
-        folder.mkdir(parents=True, exist_ok=True)  # an unwritable place fails here, in one line, not in Hydra
-    except OSError as error:
-        return f"{key}={folder}: cannot create it ({error.strerror or error})"
+    problem = not_writable(folder)
+    if problem:
+        return f"{key}={folder}: cannot create it ({problem})"
     if not holds_results(folder) or _true(_value(argv, "resume")):
         return None
     if _true(_value(argv, "overwrite")):
