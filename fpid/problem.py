@@ -181,16 +181,12 @@ class Problem:
         objective = np.where(diverged, f.divergence_penalty, np.minimum(objective, f.divergence_penalty))
         violation = np.where(diverged, f.divergence_penalty, violation)
         own = raw[:, 0]
-        frame = pd.DataFrame(own[:, :5], columns=list(METRIC_COLUMNS))
-        frame["TV"] = own[:, 6]
-        frame["stable"] = own[:, 7] > 0
+        columns = {name: own[:, index] for index, name in enumerate(METRIC_COLUMNS)}
+        columns.update(TV=own[:, 6], stable=own[:, 7] > 0)
         if self.scenario_index:
-            frame["scenarios_stable"] = np.mean(raw[:, self.scenario_index, 7] > 0, axis=1)
-        frame["J"] = fitness
-        frame["violation"] = violation
-        frame["feasible"] = violation == 0.0
-        frame["objective"] = objective
-        return frame
+            columns["scenarios_stable"] = np.mean(raw[:, self.scenario_index, 7] > 0, axis=1)
+        columns.update(J=fitness, violation=violation, feasible=violation == 0.0, objective=objective)
+        return pd.DataFrame(columns)
 
     def constraints(self, scored: pd.DataFrame) -> np.ndarray:
         """G <= 0 (n, 3) of a multi-objective run: overshoot over its tolerance, saturation over its limit, not stable."""

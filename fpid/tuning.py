@@ -36,12 +36,12 @@ class TuneResult:
 
 def history_rows(problem: Problem, batch: int, first: int, X: np.ndarray, scored: pd.DataFrame) -> pd.DataFrame:
     """History rows of one batch: optimizer, iteration (batch), particle, evaluation, six parameters, scores."""
-    frame = pd.DataFrame(X, columns=list(problem.names))
-    frame.insert(0, "evaluation", np.arange(first, first + X.shape[0]))
-    frame.insert(0, "particle", np.arange(X.shape[0]))
-    frame.insert(0, "iteration", batch)
-    frame.insert(0, "optimizer", problem.settings.optimizer.name)
-    return pd.concat([frame, scored.reset_index(drop=True)], axis=1)
+    count = X.shape[0]
+    columns = {"optimizer": problem.settings.optimizer.name, "iteration": batch, "particle": np.arange(count),
+               "evaluation": np.arange(first, first + count)}
+    columns.update({name: X[:, index] for index, name in enumerate(problem.names)})
+    columns.update({name: scored[name].to_numpy() for name in scored.columns})
+    return pd.DataFrame(columns, index=pd.RangeIndex(count))
 
 
 def settings_record(problem: Problem) -> dict:
@@ -75,9 +75,13 @@ def replay(optimizer, frames: list[pd.DataFrame], name: str) -> None:
 
 
 def incumbent(best: pd.DataFrame | None, frame: pd.DataFrame, constraints: str) -> pd.DataFrame:
-    """The best evaluation so far (one row) after one more batch."""
-    candidates = frame if best is None else pd.concat([best, frame], ignore_index=True)
-    return candidates.iloc[[best_row(candidates, constraints)]]
+    """The best evaluation so far (one row) after one more batch; the earlier one on a tie."""
+    top = frame.iloc[[best_row(frame, constraints)]]
+    if best is None:
+        return top
+    J = np.array([best.J.iloc[0], top.J.iloc[0]])
+    violation = np.array([best.violation.iloc[0], top.violation.iloc[0]])
+    return best if rank(J, violation, constraints)[0] == 0 else top
 
 
 def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = None,
