@@ -20,6 +20,7 @@ from analysis.common import (
 )
 from analysis.runs import status_of
 from fpid import store
+from fpid.store import RunFileError
 from fpid.figures import UNITS, save
 from fpid.problem import METRIC_COLUMNS, METRIC_NAMES
 from fpid.config import Settings
@@ -173,6 +174,9 @@ def report(table: pd.DataFrame, swept: list[str], n_runs: int, comparable: dict)
 def aggregate(sweep_dir) -> pd.DataFrame:
     """Write aggregate.parquet, the figures and report.md into sweep_dir; the table back."""
     sweep_dir = Path(sweep_dir)
+    if (sweep_dir / "metrics.parquet").is_file():
+        raise RunFileError(f"{sweep_dir}: one run, not a sweep; give the folder of a sweep (or of several runs), "
+                           f"e.g. {sweep_dir.parent}; a single run's table is in its run.log")
     long, curves, swept = collect(sweep_dir)
     table = summarise(long, swept)
     store.write_table(table, sweep_dir / "aggregate.parquet")

@@ -85,6 +85,14 @@ def test_aggregate_shows_no_spread_for_one_run(tmp_path):
     assert "±" not in tables and "| 0.5 |" in tables
 
 
+def test_aggregate_on_a_single_run_is_refused_and_writes_nothing(tmp_path):
+    fake_run(tmp_path / "0", ["seed=0"], 0.5, 1.0)
+    before = sorted(path.name for path in (tmp_path / "0").iterdir())
+    with pytest.raises(store.RunFileError, match="one run, not a sweep"):
+        aggregate(tmp_path / "0")
+    assert sorted(path.name for path in (tmp_path / "0").iterdir()) == before
+
+
 def test_aggregate_names_a_missing_file(tmp_path):
     fake_run(tmp_path / "0", ["seed=0"], 0.5, 1.0)
     (tmp_path / "0" / "history.parquet").unlink()
