@@ -1,5 +1,6 @@
 """Run figures: responses, control input, convergence, membership functions, fuzzy surfaces."""
 
+import io
 from pathlib import Path
 
 import matplotlib
@@ -16,11 +17,23 @@ LABELS = {"pid": "PID", "fuzzy_pid": "fuzzy PID", "pso_fuzzy_pid": "PSO fuzzy PI
           "nominal_pso_fuzzy_pid": "PSO fuzzy PID, tuned nominal only"}
 
 
+def png(figure) -> bytes:
+    """A figure rendered as PNG bytes; the figure is closed."""
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=120, bbox_inches="tight")
+    plt.close(figure)
+    return buffer.getvalue()
+
+
+def write_png(data: bytes, path: Path) -> None:
+    """PNG bytes into path, atomically."""
+    with atomic_path(path) as temporary:
+        Path(temporary).write_bytes(data)
+
+
 def save(figure, path: Path) -> None:
     """Save a figure as PNG atomically and close it."""
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, format="png", dpi=120, bbox_inches="tight")
-    plt.close(figure)
+    write_png(png(figure), path)
 
 
 def traces_figure(traces: dict[str, pd.DataFrame], column: str, ylabel: str, title: str, until: float | None):
@@ -96,14 +109,20 @@ def control_figure(traces: dict[str, pd.DataFrame], u_max: float):
     return figure
 
 
-def write_figures(directory: Path, traces: dict[str, pd.DataFrame], history: pd.DataFrame, u_max: float) -> None:
-    """All run figures into directory/figures/."""
+def fuzzy_layer_png() -> dict[str, bytes]:
+    """The figures that need no run, rendered: membership functions and the three correction surfaces."""
+    return {"membership.png": png(membership_figure()), "surfaces.png": png(surfaces_figure())}
+
+
+def write_figures(directory: Path, traces: dict[str, pd.DataFrame], history: pd.DataFrame, u_max: float,
+                  rendered: dict[str, bytes] | None = None) -> None:
+    """All run figures into directory/figures/ (the fuzzy layer's from `rendered` when given)."""
     folder = Path(directory) / "figures"
     save(traces_figure(traces, "z", "depth z (m)", "Depth step response", None), folder / "step_response.png")
     save(control_figure(traces, u_max), folder / "control_input.png")
     save(convergence_figure(history), folder / "convergence.png")
-    save(membership_figure(), folder / "membership.png")
-    save(surfaces_figure(), folder / "surfaces.png")
+    for name, data in (rendered or fuzzy_layer_png()).items():
+        write_png(data, folder / name)
 
 
 UNITS = {"ITAE": "ITAE (m s²)", "Ts": "Ts (s)", "OS": "OS (fraction of the step)", "Eu": "Eu (rudder units² s)",

@@ -16,6 +16,7 @@ from omegaconf import DictConfig
 
 from fpid import pareto, robust, store, sweep_resume
 from fpid.config import Settings, renamed_key
+from fpid.drawing import FigureWorker
 from fpid.evaluate import Evaluator, WorkerError
 from fpid.optimizers.options import MULTI_OBJECTIVE
 from fpid.problem import Problem
@@ -98,47 +99,6 @@ def say(directory: Path, text: str, stream=None) -> None:
         return
 
 
-def draw_figures(directory: Path, traces: dict, history: pd.DataFrame, u_max: float) -> None:
-    """figures/*.png of one run (matplotlib is imported only here)."""
-    from fpid import figures
-
-    figures.write_figures(directory, traces, history, u_max)
-
-
-def _child(target, args) -> None:
-    """A background job: Ctrl-C is the parent's, and the job dies with the parent."""
-    from fpid.evaluate import _die_with_parent
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    _die_with_parent(os.getppid())
-    target(*args)
-
-
-def background(target, *args):
-    """target(*args) in a forked process (where fork exists; else in this one, and None back)."""
-    import multiprocessing
-
-    if "fork" not in multiprocessing.get_all_start_methods():
-        target(*args)
-        return None
-    process = multiprocessing.get_context("fork").Process(target=_child, args=(target, args), daemon=True)
-    process.start()
-    return process
-
-
-def finish(process, what: str) -> None:
-    """Wait for a background job; RunFileError when it failed (its traceback is on stderr)."""
-    try:
-        process.join()
-    except BaseException:
-        process.terminate()
-        raise
-    if process.exitcode != 0:
-        raise store.RunFileError(f"{what}: the background process failed (exit code {process.exitcode}; its "
-                                 "traceback is above)")
-
-
 def warn_about(problem: Problem, directory: Path) -> None:
     """Lines on stderr for settings that run but mislead: more workers than cores, a baseline that never settles."""
     workers, cores = problem.settings.workers, os.cpu_count() or 1
@@ -157,8 +117,19 @@ def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     directory = Path(directory)
     problem = Problem(cfg)
     resume = bool(cfg.get("resume", False))
-    optimizer = problem.settings.optimizer
     warn_about(problem, directory)
+    drawing = FigureWorker(directory) if cfg.get("figures", True) else None  # forks before the pool does
+    try:
+        return _tune_and_write(cfg, directory, problem, resume, drawing)
+    except BaseException:
+        if drawing is not None:
+            drawing.cancel()
+        raise
+
+
+def _tune_and_write(cfg: DictConfig, directory: Path, problem: Problem, resume: bool, drawing) -> pd.DataFrame:
+    """The body of run(): tune, compare, write every run file; the figures through `drawing`."""
+    optimizer = problem.settings.optimizer
     size = store.checkpoint_size(directory) if resume else None
     if size is not None:
         say(directory, f"fpid: resuming {directory} after batch {size[0]} ({size[1]} of {optimizer.budget} "
@@ -199,17 +170,16 @@ def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     params.insert(0, "controller", names)
     store.write_table(result.history, directory / "history.parquet")
     store.write_table(result.timing, directory / "timing.parquet")
-    drawing = None
-    if cfg.get("traces", True) or cfg.get("figures", True):
+    if cfg.get("traces", True) or drawing is not None:
         traces = {name: problem.simulate(parameters[name]) for name in names}
-        if cfg.get("figures", True):  # drawn in a child process while this one writes the other files
-            drawing = background(draw_figures, directory, traces, result.history, problem.settings.controller.u_max)
+        if drawing is not None:  # the child draws while this process writes the other files
+            drawing.draw(traces, result.history, problem.settings.controller.u_max)
         if cfg.get("traces", True):
             store.write_traces(traces, directory / "traces.mcap")
     store.write_table(params, directory / "params.parquet")
     store.write_table(metrics, directory / "metrics.parquet")
     if drawing is not None:
-        finish(drawing, "figures")
+        drawing.finish()
     say(directory, comparison_table(metrics, params, paper_condition(problem.settings)))
     if robust_text is not None:
         say(directory, "robust tuning (J: the aggregate over fitness.scenarios; nominal J: the run's own condition "
