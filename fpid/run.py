@@ -18,6 +18,7 @@ from fpid import pareto, robust, store, sweep_resume
 from fpid.config import Settings, renamed_key
 from fpid.drawing import FigureWorker
 from fpid.evaluate import Evaluator, WorkerError
+from fpid.kernel import METRICS
 from fpid.optimizers.options import MULTI_OBJECTIVE
 from fpid.problem import Problem
 from fpid.provenance import RunLock, RunRecord
@@ -105,11 +106,11 @@ def warn_about(problem: Problem, directory: Path) -> None:
     if workers > cores:
         say(directory, f"fpid: warning: workers={workers} on a machine with {cores} cores: the extra workers only "
             "share them (and each holds a copy of the problem)", sys.stderr)
-    base = problem.evaluate(problem.baseline).iloc[0]
-    if not base.stable:
+    base = problem.condition_baselines[0]  # the baseline's raw metrics in the run's own condition
+    if not base[METRICS.index("stable")]:
         say(directory, f"fpid: warning: the baseline fuzzy PID is not stable within sim.duration = "
-            f"{problem.settings.sim.duration:g} s (Ts {base.Ts:.3g} s): every J is normalised by an unsettled "
-            "response; lengthen sim.duration", sys.stderr)
+            f"{problem.settings.sim.duration:g} s (Ts {base[METRICS.index('Ts')]:.3g} s): every J is normalised "
+            "by an unsettled response; lengthen sim.duration", sys.stderr)
 
 
 def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
