@@ -34,7 +34,7 @@ def envelope_table(cfg, params: pd.DataFrame, deviations=DEVIATIONS, steps=STEPS
     rows = []
     for index, condition in enumerate(problem.scenario_index):
         base = problem.condition_baselines[condition]
-        _, violation, diverged = problem._eq7(raw[:, condition], base)
+        _, violation, diverged = problem.condition_scores(raw, condition)
         for row, controller in enumerate(params.controller):
             metrics = raw[row, condition]
             rows.append({"controller": controller, **grid[index], "ITAE": metrics[0], "Ts": metrics[1],

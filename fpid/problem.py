@@ -140,11 +140,15 @@ class Problem:
         """
         return self._run(check_theta(X), np.zeros((0, 0, len(TRACE_FIELDS))), conditions)
 
-    def _eq7(self, raw: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Objective, violation and divergence of raw metrics (n, 8) against one condition's baseline row (8,)."""
+    def condition_scores(self, raw: np.ndarray, condition: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Eq. 7 objective, violation and divergence (n,) of raw metrics (n, conditions, 8) in one condition.
+
+        Normalised by the baseline fuzzy PID under that same condition.
+        """
         f = self.settings.fitness
         w = f.weights
-        itae, settling, overshoot, energy, saturation, diverged, _, stable = raw.T
+        base = self.condition_baselines[condition]
+        itae, settling, overshoot, energy, saturation, diverged, _, stable = raw[:, condition].T
         settling_scale = f.settling_time_scale or base[1]
         violation = np.maximum(0.0, energy / base[3] - 1.0 - f.energy_tolerance)
         if f.saturation_tolerance is not None:
@@ -170,12 +174,12 @@ class Problem:
         f = self.settings.fitness
         raw = raw[:, None, :] if raw.ndim == 2 else raw
         if self.scenario_index:
-            parts = [self._eq7(raw[:, c], self.condition_baselines[c]) for c in self.scenario_index]
+            parts = [self.condition_scores(raw, c) for c in self.scenario_index]
             objective = aggregate(np.column_stack([p[0] for p in parts]), f.aggregate, f.cvar_alpha)
             violation = np.sum([p[1] for p in parts], axis=0)
             diverged = np.any([p[2] for p in parts], axis=0)
         else:
-            objective, violation, diverged = self._eq7(raw[:, 0], self.condition_baselines[0])
+            objective, violation, diverged = self.condition_scores(raw, 0)
         fitness = objective + f.penalty * violation
         fitness = np.where(diverged, f.divergence_penalty, np.minimum(fitness, f.divergence_penalty))
         objective = np.where(diverged, f.divergence_penalty, np.minimum(objective, f.divergence_penalty))

@@ -27,13 +27,11 @@ def tune_nominal(cfg) -> tuple[np.ndarray, Problem]:
         return tune(single, problem=problem, evaluator=evaluator).best_theta, problem
 
 
-def scenario_table(problem: Problem, parameters: dict[str, np.ndarray]) -> pd.DataFrame:
-    """One row per controller and fitness scenario: the scenario, its metrics, objective and feasibility."""
-    names = list(parameters)
-    raw = problem.raw_metrics(np.vstack([parameters[name] for name in names]))
+def scenario_table(problem: Problem, names: list[str], raw: np.ndarray) -> pd.DataFrame:
+    """One row per controller and fitness scenario from the controllers' raw metrics (n, conditions, 8)."""
     rows = []
     for index, condition in enumerate(problem.scenario_index):
-        objective, violation, diverged = problem._eq7(raw[:, condition], problem.condition_baselines[condition])
+        objective, violation, diverged = problem.condition_scores(raw, condition)
         scenario = problem.settings.fitness.scenarios[index]
         for row, name in enumerate(names):
             values = dict(zip(METRIC_NAMES, raw[row, condition, [0, 1, 2, 3, 4, 6]]))

@@ -70,11 +70,12 @@ def write_front(problem: Problem, result, directory: Path, draw: bool, eq7: pd.S
     front = pareto.front(result.history, problem, objectives)
     store.write_table(front, directory / "pareto.parquet")
     say(directory, f"Pareto front: {len(front)} feasible non-dominated points, hypervolume "
-          f"{result.history.hypervolume.iloc[-1]:.4f} (objectives / baseline, reference {pareto.REFERENCE})")
+        f"{result.history.hypervolume.iloc[-1]:.4f} (objectives / baseline, reference {pareto.REFERENCE})")
     better = front[(front.ITAE < 0.99 * eq7.ITAE) & (front.Eu < 0.99 * eq7.Eu)]
-    say(directory, f"eq. 7 optimum (PSO, same seed): ITAE {eq7.ITAE:.4g}, Eu {eq7.Eu:.5g}; front points better in both by "
-          f"over 1 %: {len(better)}" + (f" (best ITAE {better.ITAE.min():.4g} at Eu {better.loc[better.ITAE.idxmin(), 'Eu']:.5g})"
-                                       if len(better) else ""))
+    best = (f" (best ITAE {better.ITAE.min():.4g} at Eu {better.loc[better.ITAE.idxmin(), 'Eu']:.5g})"
+            if len(better) else "")
+    say(directory, f"eq. 7 optimum (PSO, same seed): ITAE {eq7.ITAE:.4g}, Eu {eq7.Eu:.5g}; front points better in "
+        f"both by over 1 %: {len(better)}{best}")
     if not draw or front.empty:
         return
     from fpid import figures
@@ -154,19 +155,19 @@ def _tune_and_write(cfg: DictConfig, directory: Path, problem: Problem, resume: 
             optimum = eq7_optimum(cfg, evaluator)
         write_front(problem, result, directory, bool(cfg.get("figures", True)), optimum)
     parameters = controllers(problem, result.best_theta)
-    robust_text = None
     if problem.scenario_index:
         parameters[robust.NOMINAL], nominal = robust.tune_nominal(cfg)
-        scenarios = robust.scenario_table(problem, parameters)
-        store.write_table(scenarios, directory / "scenarios.parquet")
-        nominal_j = dict(zip(parameters, nominal.evaluate(np.vstack(list(parameters.values()))).J))
-        robust_text = robust.summary(scenarios, nominal_j)
     names = list(parameters)
     X = np.vstack([parameters[name] for name in names])
-    metrics = problem.evaluate(X)
+    raw = problem.raw_metrics(X)  # every condition of every controller, simulated once
+    metrics = problem.score(raw)
     metrics.insert(0, "controller", names)
-    if robust_text is not None:
-        metrics["nominal_J"] = [nominal_j[name] for name in names]
+    robust_text = None
+    if problem.scenario_index:
+        scenarios = robust.scenario_table(problem, names, raw)
+        store.write_table(scenarios, directory / "scenarios.parquet")
+        metrics["nominal_J"] = nominal.score(raw[:, :1]).J.to_numpy()  # condition 0 is the nominal problem's own
+        robust_text = robust.summary(scenarios, dict(zip(names, metrics.nominal_J)))
     params = pd.DataFrame(X, columns=list(problem.names))
     params.insert(0, "controller", names)
     store.write_table(result.history, directory / "history.parquet")
