@@ -6,6 +6,7 @@ from pathlib import Path
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
+from fpid.config import split_override
 from fpid.store import RunFileError, atomic_path
 
 
@@ -27,8 +28,8 @@ def run_overrides(run_dir: Path) -> dict[str, str]:
         raise RunFileError(f"{path}: missing")
     pairs = {}
     for item in yaml.safe_load(path.read_text()) or []:
-        key, _, value = item.partition("=")
-        pairs[key.lstrip("+~")] = value
+        key, value = split_override(item)
+        pairs[key] = value
     return pairs
 
 

@@ -27,10 +27,16 @@ RENAMED = (  # old key (or prefix) -> where it lives now; an old override fails 
 )
 
 
+def split_override(text) -> tuple[str, str]:
+    """(key, value) of a command-line override, its + / ~ prefix dropped; value '' when it has none."""
+    key, _, value = str(text).lstrip("+~").partition("=")
+    return key, value
+
+
 def renamed_key(overrides) -> str | None:
     """A line naming the new key of the first override that uses an old one, or None."""
     for text in overrides:
-        key = str(text).lstrip("+~").split("=", 1)[0]
+        key, _ = split_override(text)
         for old, new in RENAMED:
             if old.endswith(".") and key.startswith(old):
                 moved = new + key[len(old):] if new.endswith(".") else new

@@ -5,6 +5,7 @@ import os
 import sys
 from pathlib import Path
 
+from fpid.config import split_override
 from fpid.store import atomic_path
 
 SNAPSHOT = ".resume_snapshot.json"  # in the sweep dir: each complete job's .hydra files as they were
@@ -12,7 +13,7 @@ SNAPSHOT = ".resume_snapshot.json"  # in the sweep dir: each complete job's .hyd
 
 def without_resume(overrides) -> list[str]:
     """Overrides with any resume=... left out (the one override a resumed sweep adds)."""
-    return [text for text in overrides if text.lstrip("+~").split("=", 1)[0] != "resume"]
+    return [text for text in overrides if split_override(text)[0] != "resume"]
 
 
 def job_status(job: Path) -> tuple[str | None, list[str]]:

@@ -5,6 +5,8 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from fpid.config import split_override
+
 RESULTS = ("metrics.parquet", "checkpoint.json", "history.parquet")  # what a run leaves that a new one would bury
 
 
@@ -12,7 +14,7 @@ def _value(argv: list[str], key: str) -> str | None:
     """The value of key=... among command-line overrides (the last one wins), or None."""
     found = None
     for text in argv:
-        name, _, value = text.lstrip("+~").partition("=")
+        name, value = split_override(text)
         if name == key:
             found = value
     return found
