@@ -99,7 +99,6 @@ def pack_corners(rules: np.ndarray) -> np.ndarray:
 
 SLOT_TABLE = build_slot_table(RULES)
 PACKED_RULES = pack_corners(RULES)
-SET_CONSTANTS = set_constants()
 
 
 @njit(cache=True, inline="always")

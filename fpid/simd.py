@@ -4,7 +4,9 @@ Same metrics as `fpid.kernel.closed_loop`, bit for bit: every operation per part
 in the same order, only laid out so that LLVM vectorises across particles. Work arrays live on the stack
 (no reference counting, no aliasing with the inputs), the loop body is branch-free (a diverged particle
 is frozen by selects), and the fuzzy layer evaluates all seven sets of each output with the four corner
-rules of the input cell packed in one integer (one table load per particle and step).
+rules of the input cell packed in one integer (one table load per particle and step). The seven sets'
+constants are built in, and each set's area and moment terms are written without the operations that are
+exact identities for that set (x * 1, x + 0 * w, x - 0 * c): the same values, fewer instructions.
 """
 
 import numpy as np
@@ -18,6 +20,8 @@ from fpid.kernel import COMMAND_BOUND, TAIL_SHARE, command_scale, final_metrics
 LANES = 8  # particles per block: one AVX-512 register of doubles
 STATES = 4  # plant states, a compile-time constant: a plant of another order uses the reference kernel
 STATE_SLOTS = STATES * LANES  # a compile-time constant: stack sizes must not be computed
+OUTPUT_SLOTS = 3 * LANES
+SIXTH = 1.0 / 6.0  # m3 of the end sets, as `fpid.fuzzy.set_constants` computes it
 UNIVERSE = 3.0
 
 
@@ -43,6 +47,26 @@ def _integers(size):
     return carray(_stack(size, np.int64), size)
 
 
+@njit(inline="always")
+def _fired(k, f0, f1, f2, f3, a, b, c, d):
+    """Degree of output set k: the largest weight among the corners whose rule concludes k, else 0."""
+    w = a if f0 == k else 0.0
+    w = max(w, b) if f1 == k else w
+    w = max(w, c) if f2 == k else w
+    return max(w, d) if f3 == k else w
+
+
+@njit(inline="always")
+def _inner_set(peak, w, previous, area, moment):
+    """Area and moment after an inner set (peak -2..2 but 0): the reference's terms with c1 = 2, c2 = 1, m3 = 0.
+
+    w (2 - 1 w) is w (2 - w); m2 + 0 w is m2 = -peak; w (-peak) is -(peak w); m1 = 2 peak.
+    """
+    h = min(min(previous, w), 0.5)
+    overlap = h - h * h
+    return area + (w * (2.0 - w) - overlap), moment + (w * (2.0 * peak - peak * w) - (peak - 0.5) * overlap)
+
+
 @njit(cache=True, inline="always")
 def integrate_selected(integral, error, raw, u, u_max, ki, dt, back_calculation, tracking_time):
     """`fpid.kernel.integrate` without branches: every case computed, the one that applies selected."""
@@ -55,12 +79,12 @@ def integrate_selected(integral, error, raw, u, u_max, ki, dt, back_calculation,
 
 
 @njit(cache=True, error_model="numpy")  # no ZeroDivisionError branch: it would stop vectorisation
-def fast_closed_loop(theta, A, B, C, packed, constants, scales, dt, u_max, filter_time, saturation_fraction,
+def fast_closed_loop(theta, A, B, C, packed, scales, dt, u_max, filter_time, saturation_fraction,
                      settling_band, derivative_kick, back_calculation, tracking_time, command, reference,
                      disturbance, noise, metrics):
     """Metrics (n, S, 8) of theta (n, 6) in S scenarios of a 4-state plant, as closed_loop computes them (no traces).
 
-    packed: `fpid.fuzzy.pack_corners(rules)`; constants: `fpid.fuzzy.set_constants()`.
+    packed: `fpid.fuzzy.pack_corners(rules)`.
     """
     n_particles = theta.shape[0]
     n_scenarios = reference.shape[0]
@@ -80,8 +104,7 @@ def fast_closed_loop(theta, A, B, C, packed, constants, scales, dt, u_max, filte
     # per-step work
     z, error, true_error, derivative, drive = _floats(8), _floats(8), _floats(8), _floats(8), _floats(8)
     w00, w10, w01, w11, code, live = _floats(8), _floats(8), _floats(8), _floats(8), _integers(8), _integers(8)
-    area, moment, previous = _floats(8), _floats(8), _floats(8)
-    correction = _floats(3 * 8)
+    area, moment = _floats(OUTPUT_SLOTS), _floats(OUTPUT_SLOTS)  # per output, lane by lane
     for s in range(n_scenarios):
         # the 4 x 4 plant as scalars, summed in the reference's order (acc = B u, then + A[i, j] x[j] for j = 0..3)
         a00, a01, a02, a03 = A[s, 0, 0], A[s, 0, 1], A[s, 0, 2], A[s, 0, 3]
@@ -150,36 +173,43 @@ def fast_closed_loop(theta, A, B, C, packed, constants, scales, dt, u_max, filte
                     w11[lane] = min(fe, fc)
                     code[lane] = packed[i_e * 6 + i_ec]
                 for o in range(3):
+                    shift = CORNER_BITS * 4 * o
                     for lane in range(LANES):
-                        area[lane] = 0.0
-                        moment[lane] = 0.0
-                        previous[lane] = 0.0
-                    for set_index in range(7):
-                        area_1, area_2 = constants[set_index, 0], constants[set_index, 1]
-                        m1, m2, m3 = constants[set_index, 2], constants[set_index, 3], constants[set_index, 4]
-                        centre = constants[set_index, 5]
-                        shift = CORNER_BITS * 4 * o
-                        for lane in range(LANES):
-                            word = code[lane] >> shift
-                            a = w00[lane] if (word & mask) == set_index else 0.0
-                            b = w10[lane] if ((word >> CORNER_BITS) & mask) == set_index else 0.0
-                            c = w01[lane] if ((word >> (2 * CORNER_BITS)) & mask) == set_index else 0.0
-                            d = w11[lane] if ((word >> (3 * CORNER_BITS)) & mask) == set_index else 0.0
-                            w = max(max(a, b), max(c, d))
-                            h = min(min(previous[lane], w), 0.5)
-                            overlap = h - h * h
-                            area[lane] += w * (area_1 - area_2 * w) - overlap
-                            moment[lane] += w * (m1 + w * (m2 + m3 * w)) - centre * overlap
-                            previous[lane] = w
-                    for lane in range(LANES):
-                        correction[o * LANES + lane] = moment[lane] / area[lane]
+                        word = code[lane] >> shift
+                        f0, f1 = word & mask, (word >> CORNER_BITS) & mask
+                        f2, f3 = (word >> (2 * CORNER_BITS)) & mask, (word >> (3 * CORNER_BITS)) & mask
+                        a, b, c, d = w00[lane], w10[lane], w01[lane], w11[lane]
+                        v0, v1 = _fired(0, f0, f1, f2, f3, a, b, c, d), _fired(1, f0, f1, f2, f3, a, b, c, d)
+                        v2, v3 = _fired(2, f0, f1, f2, f3, a, b, c, d), _fired(3, f0, f1, f2, f3, a, b, c, d)
+                        v4, v5 = _fired(4, f0, f1, f2, f3, a, b, c, d), _fired(5, f0, f1, f2, f3, a, b, c, d)
+                        v6 = _fired(6, f0, f1, f2, f3, a, b, c, d)
+                        # set 0, the left half triangle: nothing before it overlaps, so its overlap term is 0
+                        total = v0 * (1.0 - 0.5 * v0)
+                        turning = 0.0 + v0 * (-2.5 + v0 * (1.0 + SIXTH * v0))
+                        total, turning = _inner_set(-2.0, v1, v0, total, turning)
+                        total, turning = _inner_set(-1.0, v2, v1, total, turning)
+                        # set 3, peak 0: m1 = 0 and m2 + 0 w = +0, so its moment term is 0 + 0.5 overlap
+                        h = min(min(v2, v3), 0.5)
+                        overlap = h - h * h
+                        total += v3 * (2.0 - v3) - overlap
+                        turning += 0.5 * overlap
+                        total, turning = _inner_set(1.0, v4, v3, total, turning)
+                        total, turning = _inner_set(2.0, v5, v4, total, turning)
+                        # set 6, the right half triangle
+                        h = min(min(v5, v6), 0.5)
+                        overlap = h - h * h
+                        total += v6 * (1.0 - 0.5 * v6) - overlap
+                        turning += v6 * (2.5 + v6 * (-1.0 - SIXTH * v6)) - 2.5 * overlap
+                        area[o * LANES + lane] = total
+                        moment[o * LANES + lane] = turning
                 for lane in range(LANES):
                     e = error[lane]
                     d = derivative[lane]
                     gain = ku[lane]
-                    kp = kp0[lane] + correction[lane] * gain * scales[0]
-                    ki = ki0[lane] + correction[LANES + lane] * gain * scales[1]
-                    kd = kd0[lane] + correction[2 * LANES + lane] * gain * scales[2]
+                    # the centroids divided here, where LLVM vectorises the division
+                    kp = kp0[lane] + moment[lane] / area[lane] * gain * scales[0]
+                    ki = ki0[lane] + moment[LANES + lane] / area[LANES + lane] * gain * scales[1]
+                    kd = kd0[lane] + moment[2 * LANES + lane] / area[2 * LANES + lane] * gain * scales[2]
                     raw = kp * e + ki * integral[lane] + kd * d
                     alive = (live[lane] == 1) & (abs(raw) <= COMMAND_BOUND)
                     diverged[lane] = diverged[lane] if alive else 1

@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 import fpid
-from fpid.simd import LANES
+from fpid.fuzzy import build_slot_table, pack_corners, set_constants
+from fpid.kernel import TRACE_FIELDS, closed_loop
+from fpid.simd import LANES, SIXTH, fast_closed_loop
 
 
 def reference_and_fast(problem, X) -> tuple[np.ndarray, np.ndarray]:
@@ -69,3 +71,30 @@ def test_another_plant_order_falls_back_to_the_reference():
     problem = fpid.Problem(fpid.compose("paper", ["plant.den=[1.0,10.0997,8.3879,0.0]", "plant.num=[5.226,35.2459]",
                                                  "~plant.deviation.den_s3"]))
     assert not problem.fast and problem.raw_metrics(problem.baseline).shape == (1, 1, 8)
+
+
+def test_built_in_set_constants_are_the_fuzzy_layers():
+    """The constants and simplifications fast_closed_loop builds in, against `fpid.fuzzy.set_constants`."""
+    constants = set_constants()
+    ends = {0: (1.0, 0.5, -2.5, 1.0, SIXTH), 6: (1.0, 0.5, 2.5, -1.0, -SIXTH)}
+    for k in range(7):
+        peak = k - 3.0
+        c1, c2, m1, m2, m3 = ends.get(k, (2.0, 1.0, 2.0 * peak, -peak, 0.0))
+        np.testing.assert_array_equal(constants[k], [c1, c2, m1, m2, m3, peak - 0.5])
+    assert np.signbit(constants[3, 3]) and constants[3, 2] == 0.0  # set 3: m2 = -0.0, m1 = 0, moment term 0.5 h(1-h)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_any_rule_table_is_bit_identical(problem, seed):
+    """Random tables fire every set at every corner, next to sets of every kind, in both kernels."""
+    rules = np.random.default_rng(seed).integers(0, 7, (3, 7, 7))
+    X = random_particles(problem, 3 * LANES, seed)
+    s, c = problem.settings, problem.settings.controller
+    common = (c.output_scales, s.sim.dt, c.u_max, c.derivative_filter, s.fitness.saturation_fraction,
+              s.fitness.settling_band, c.derivative_kick, False, c.tracking_time, problem.commands,
+              problem.references, problem.disturbances, problem.noise)
+    fast, reference = np.zeros((X.shape[0], 1, 8)), np.zeros((X.shape[0], 1, 8))
+    fast_closed_loop(X, problem.A, problem.B, problem.C, pack_corners(rules), *common, fast)
+    closed_loop(X, problem.A, problem.B, problem.C, build_slot_table(rules), *common, reference,
+                np.zeros((0, 0, len(TRACE_FIELDS))))
+    np.testing.assert_array_equal(fast, reference)
