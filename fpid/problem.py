@@ -9,7 +9,7 @@ from fpid import signals
 from fpid.config import PARAMETER_NAMES, SCENARIO_KEYS, Settings
 from fpid.fuzzy import PACKED_RULES, SLOT_TABLE
 from fpid.kernel import METRICS, TRACE_FIELDS, closed_loop
-from fpid.simd import STATES, fast_closed_loop
+from fpid.simd import STATES, fast_metrics
 from fpid.plant import deviate, discretise
 
 METRIC_COLUMNS = METRICS[:5]  # ITAE, Ts, OS, Eu, Sr: the paper's five
@@ -118,11 +118,11 @@ class Problem:
         used = slice(0, conditions or self.conditions)
         metrics = np.zeros((X.shape[0], used.stop, len(METRICS)))
         if traces.shape[0] == 0 and self.fast:
-            fast_closed_loop(
+            fast_metrics(
                 X, self.A[used], self.B[used], self.C[used], PACKED_RULES, c.output_scales, s.sim.dt,
                 c.u_max, c.derivative_filter, s.fitness.saturation_fraction, s.fitness.settling_band,
                 c.derivative_kick, c.anti_windup == "back_calculation", c.tracking_time, self.commands[used],
-                self.references[used], self.disturbances[used], self.noise, metrics,
+                self.references[used], self.disturbances[used], self.noise, metrics=metrics,
             )
             return metrics
         closed_loop(

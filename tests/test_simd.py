@@ -6,7 +6,7 @@ import pytest
 import fpid
 from fpid.fuzzy import build_slot_table, pack_corners, set_constants
 from fpid.kernel import TRACE_FIELDS, closed_loop
-from fpid.simd import LANES, SIXTH, fast_closed_loop
+from fpid.simd import BLOCKS, SIXTH, blocks, fast_metrics
 
 
 def reference_and_fast(problem, X) -> tuple[np.ndarray, np.ndarray]:
@@ -55,12 +55,23 @@ def test_diverging_particles_are_bit_identical():
 def test_every_kernel_option_is_bit_identical(overrides):
     experiment = "robust" if "+experiment=robust" in overrides else "paper"
     problem = fpid.Problem(fpid.compose(experiment, [o for o in overrides if not o.startswith("+")]))
-    X = np.vstack([problem.baseline, random_particles(problem, 2 * LANES + 3, 4)])  # a short last block too
+    X = np.vstack([problem.baseline, random_particles(problem, 2 * BLOCKS[0] + 3, 4)])  # every block width
     reference, fast = reference_and_fast(problem, X)
     np.testing.assert_array_equal(fast, reference)
 
 
-@pytest.mark.parametrize("count", [1, LANES - 1, LANES + 1])
+def test_blocks_cover_every_particle_once_with_little_padding():
+    assert blocks(0) == []
+    for count in range(1, 200):
+        runs = blocks(count)
+        assert [start for start, _, _ in runs] == [0] + [stop for _, stop, _ in runs[:-1]]
+        assert runs[-1][1] == count and all(block in BLOCKS for _, _, block in runs)
+        padding = sum(-(-(stop - start) // block) * block - (stop - start) for start, stop, block in runs)
+        assert padding < BLOCKS[-1]
+    assert blocks(15) == [(0, 15, 16)] and blocks(1024) == [(0, 1024, 32)] and blocks(20) == [(0, 16, 16), (16, 20, 8)]
+
+
+@pytest.mark.parametrize("count", [1, 7, 9, 15, 17, 31, 33, 57])
 def test_partial_blocks_give_the_same_rows(problem, count):
     X = random_particles(problem, count, 5)
     reference, fast = reference_and_fast(problem, X)
@@ -88,13 +99,13 @@ def test_built_in_set_constants_are_the_fuzzy_layers():
 def test_any_rule_table_is_bit_identical(problem, seed):
     """Random tables fire every set at every corner, next to sets of every kind, in both kernels."""
     rules = np.random.default_rng(seed).integers(0, 7, (3, 7, 7))
-    X = random_particles(problem, 3 * LANES, seed)
+    X = random_particles(problem, 3 * BLOCKS[0] - 5, seed)
     s, c = problem.settings, problem.settings.controller
     common = (c.output_scales, s.sim.dt, c.u_max, c.derivative_filter, s.fitness.saturation_fraction,
               s.fitness.settling_band, c.derivative_kick, False, c.tracking_time, problem.commands,
               problem.references, problem.disturbances, problem.noise)
     fast, reference = np.zeros((X.shape[0], 1, 8)), np.zeros((X.shape[0], 1, 8))
-    fast_closed_loop(X, problem.A, problem.B, problem.C, pack_corners(rules), *common, fast)
+    fast_metrics(X, problem.A, problem.B, problem.C, pack_corners(rules), *common, metrics=fast)
     closed_loop(X, problem.A, problem.B, problem.C, build_slot_table(rules), *common, reference,
                 np.zeros((0, 0, len(TRACE_FIELDS))))
     np.testing.assert_array_equal(fast, reference)
