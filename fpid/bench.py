@@ -24,16 +24,24 @@ def spread(timings: list[float]) -> str:
 
 
 def vector_path() -> str:
-    """Which SIMD instructions numba compiles for on this CPU."""
+    """Which SIMD registers numba compiles for here (NUMBA_CPU_NAME honoured): read from a small probe's assembly."""
+    import numba
     from llvmlite import binding
 
-    features = binding.get_host_cpu_features()
-    name = binding.get_host_cpu_name()
-    if features.get("avx512f"):
-        return f"AVX-512 (8 doubles a register) on {name}"
-    if features.get("avx2"):
-        return f"AVX2 (4 doubles a register, no AVX-512) on {name}"
-    return f"SSE2 (2 doubles a register) on {name}"
+    @numba.njit
+    def probe(x, y):
+        for i in range(x.shape[0]):
+            x[i] = x[i] * y[i] + 1.0
+
+    vector = np.zeros(64)
+    probe(vector, vector)
+    assembly = probe.inspect_asm(probe.signatures[0])
+    name = numba.config.CPU_NAME or binding.get_host_cpu_name()
+    if "zmm" in assembly:
+        return f"AVX-512 (8 doubles a register) for {name}"
+    if "ymm" in assembly:
+        return f"AVX2 (4 doubles a register, no AVX-512) for {name}"
+    return f"SSE2 (2 doubles a register) for {name}"
 
 
 def paired(problem: Problem, X: np.ndarray, repeats: int) -> dict[str, list[float]]:

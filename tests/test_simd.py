@@ -1,5 +1,9 @@
 """The SIMD kernel against the readable reference `fpid.kernel.closed_loop`: every metric bit for bit."""
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -109,3 +113,25 @@ def test_any_rule_table_is_bit_identical(problem, seed):
     closed_loop(X, problem.A, problem.B, problem.C, build_slot_table(rules), *common, reference,
                 np.zeros((0, 0, len(TRACE_FIELDS))))
     np.testing.assert_array_equal(fast, reference)
+
+
+AVX2 = "+64bit,+avx,+avx2,+bmi,+bmi2,+cmov,+cx16,+f16c,+fma,+fxsr,+lzcnt,+mmx,+movbe,+popcnt,+sse,+sse2,+sse3," \
+       "+sse4.1,+sse4.2,+ssse3,+xsave"
+AVX2_CHECK = """
+import numpy as np, fpid
+from fpid.bench import vector_path
+problem = fpid.Problem(fpid.compose("paper", ["controller.u_max=1e12"]))
+X = np.random.default_rng(3).uniform(*problem.bounds.T, (15, 6))  # one block of 16: one compilation
+X[::3, :3] *= 30.0  # some loops diverge
+fast = problem.raw_metrics(X)
+problem.fast = False
+print(vector_path(), "identical" if np.array_equal(fast, problem.raw_metrics(X)) else "different")
+"""
+
+
+def test_a_cpu_without_avx512_gets_bit_identical_metrics(tmp_path):
+    """The kernel compiled for AVX2 only (NUMBA_CPU_NAME / NUMBA_CPU_FEATURES), in a fresh process and cache."""
+    env = {**os.environ, "NUMBA_CPU_NAME": "haswell", "NUMBA_CPU_FEATURES": AVX2, "NUMBA_CACHE_DIR": str(tmp_path)}
+    result = subprocess.run([sys.executable, "-c", AVX2_CHECK], env=env, capture_output=True, text=True, check=True)
+    assert result.stdout.startswith("AVX2 (4 doubles a register, no AVX-512) for haswell")
+    assert result.stdout.rstrip().endswith("identical")
