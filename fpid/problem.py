@@ -165,6 +165,10 @@ class Problem:
         return objective, violation, diverged > 0
 
     def score(self, raw: np.ndarray) -> pd.DataFrame:
+        """`score_columns` as a DataFrame."""
+        return pd.DataFrame(self.score_columns(raw))
+
+    def score_columns(self, raw: np.ndarray) -> dict[str, np.ndarray]:
         """Eq. 7 fitness J, objective, violation and feasibility for raw metrics (n, conditions, 8) or (n, 8).
 
         Without fitness.scenarios J is the run's own condition's. With them, each scenario is normalised by the
@@ -190,18 +194,18 @@ class Problem:
         if self.scenario_index:
             columns["scenarios_stable"] = np.mean(raw[:, self.scenario_index, 7] > 0, axis=1)
         columns.update(J=fitness, violation=violation, feasible=violation == 0.0, objective=objective)
-        return pd.DataFrame(columns)
+        return columns
 
-    def constraints(self, scored: pd.DataFrame) -> np.ndarray:
+    def constraints(self, scored) -> np.ndarray:
         """G <= 0 (n, 3) of a multi-objective run: overshoot over its tolerance, saturation over its limit, not stable."""
         f = self.settings.fitness
-        overshoot = scored.OS.to_numpy() - f.overshoot_tolerance
+        overshoot = np.asarray(scored["OS"]) - f.overshoot_tolerance
         limit = np.inf if f.saturation_tolerance is None else self.baseline_metrics["Sr"] + f.saturation_tolerance
-        saturation = scored.Sr.to_numpy() - limit
+        saturation = np.asarray(scored["Sr"]) - limit
         share = scored["scenarios_stable"] if "scenarios_stable" in scored else scored.get("stable", True)
         unstable = 1.0 - np.broadcast_to(np.asarray(share, dtype=float), overshoot.shape)
         G = np.column_stack([overshoot, np.maximum(saturation, -1.0), unstable])
-        return np.where(scored.violation.to_numpy()[:, None] >= f.divergence_penalty, f.divergence_penalty, G)
+        return np.where(np.asarray(scored["violation"])[:, None] >= f.divergence_penalty, f.divergence_penalty, G)
 
     def evaluate(self, X, workers: int | None = None) -> pd.DataFrame:
         """Metrics, J and feasibility for X (n, 6); workers > 1 uses a process pool kept on the problem."""

@@ -117,12 +117,11 @@ def read_traces(path: Path) -> dict[str, pd.DataFrame]:
     return {name: pd.DataFrame(values, columns=list(TRACE_FIELDS)) for name, values in rows.items()}
 
 
-def write_checkpoint(frames: list[pd.DataFrame], digest: str, directory: Path, settings: dict | None = None) -> None:
-    """The history so far (checkpoint.parquet) and what it holds (checkpoint.json), each written atomically."""
+def write_checkpoint(table: pd.DataFrame, batches: int, digest: str, directory: Path, settings: dict | None = None) -> None:
+    """The history so far (checkpoint.parquet, `batches` batches) and what it holds (checkpoint.json), atomically."""
     directory = Path(directory)
-    table = pd.concat(frames, ignore_index=True)
     write_table(table, directory / CHECKPOINT_TABLE)
-    note = {"digest": digest, "batches": len(frames), "evaluations": len(table), "settings": settings}
+    note = {"digest": digest, "batches": batches, "evaluations": len(table), "settings": settings}
     with atomic_path(directory / CHECKPOINT) as temporary:
         Path(temporary).write_text(json.dumps(note))
 

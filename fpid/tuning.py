@@ -34,14 +34,21 @@ class TuneResult:
         return self.history
 
 
-def history_rows(problem: Problem, batch: int, first: int, X: np.ndarray, scored: pd.DataFrame) -> pd.DataFrame:
-    """History rows of one batch: optimizer, iteration (batch), particle, evaluation, six parameters, scores."""
+def batch_columns(problem: Problem, batch: int, first: int, X: np.ndarray, scored: dict) -> dict:
+    """History columns (arrays) of one batch: iteration (batch), particle, evaluation, six parameters, scores."""
     count = X.shape[0]
-    columns = {"optimizer": problem.settings.optimizer.name, "iteration": batch, "particle": np.arange(count),
+    columns = {"iteration": np.full(count, batch), "particle": np.arange(count),
                "evaluation": np.arange(first, first + count)}
     columns.update({name: X[:, index] for index, name in enumerate(problem.names)})
-    columns.update({name: scored[name].to_numpy() for name in scored.columns})
-    return pd.DataFrame(columns, index=pd.RangeIndex(count))
+    columns.update(scored)
+    return columns
+
+
+def history_table(name: str, batches: list[dict]) -> pd.DataFrame:
+    """The batches' columns as one DataFrame, the optimizer's name first: one pandas frame per run, not per batch."""
+    table = pd.DataFrame({key: np.concatenate([batch[key] for batch in batches]) for key in batches[0]})
+    table.insert(0, "optimizer", name)
+    return table
 
 
 def settings_record(problem: Problem) -> dict:
@@ -54,11 +61,6 @@ def settings_record(problem: Problem) -> dict:
 def settings_digest(problem: Problem) -> str:
     """Hash of settings_record: resume refuses a mismatch."""
     return hashlib.sha256(json.dumps(settings_record(problem), sort_keys=True).encode()).hexdigest()
-
-
-def best_row(history: pd.DataFrame, constraints: str) -> int:
-    """Position of the best evaluation by the constraint rule (the swarm's own ranking); earliest on ties."""
-    return int(rank(history.J.to_numpy(), history.violation.to_numpy(), constraints)[0])
 
 
 def replay(optimizer, frames: list[pd.DataFrame], name: str) -> None:
@@ -74,14 +76,21 @@ def replay(optimizer, frames: list[pd.DataFrame], name: str) -> None:
             optimizer.tell(frame)
 
 
-def incumbent(best: pd.DataFrame | None, frame: pd.DataFrame, constraints: str) -> pd.DataFrame:
-    """The best evaluation so far (one row) after one more batch; the earlier one on a tie."""
-    top = frame.iloc[[best_row(frame, constraints)]]
+def incumbent(best: tuple | None, batches: list[dict], constraints: str) -> tuple:
+    """(J, violation, batch, position) of the best evaluation so far after the last batch; the earlier one on a tie."""
+    batch = len(batches) - 1
+    J, violation = batches[batch]["J"], batches[batch]["violation"]
+    position = int(rank(J, violation, constraints)[0])
+    top = (J[position], violation[position], batch, position)
     if best is None:
         return top
-    J = np.array([best.J.iloc[0], top.J.iloc[0]])
-    violation = np.array([best.violation.iloc[0], top.violation.iloc[0]])
-    return best if rank(J, violation, constraints)[0] == 0 else top
+    return best if rank(np.array([best[0], top[0]]), np.array([best[1], top[1]]), constraints)[0] == 0 else top
+
+
+def best_series(batches: list[dict], best: tuple) -> pd.Series:
+    """The best evaluation's row."""
+    columns = batches[best[2]]
+    return pd.Series({key: column[best[3]] for key, column in columns.items()})
 
 
 def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = None,
@@ -96,16 +105,21 @@ def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = N
     generator, _ = signals.random_streams(problem.settings.seed)
     optimizer = make_optimizer(problem, generator)
     digest, record = settings_digest(problem), settings_record(problem)
-    frames: list[pd.DataFrame] = []
+    batches: list[dict] = []
+    best = None
     if resume:
         frames = store.read_checkpoint(checkpoint, digest, settings_record(problem))
         replay(optimizer, frames, settings.name)
-    evaluations = sum(len(frame) for frame in frames)
-    best = None
-    for frame in frames:
-        best = incumbent(best, frame, settings.constraints)
+        for frame in frames:
+            batches.append({key: frame[key].to_numpy() for key in frame.columns if key != "optimizer"})
+            best = incumbent(best, batches, settings.constraints)
+    evaluations = sum(len(batch["J"]) for batch in batches)
     timing: list[dict] = []
-    saved, saved_at = len(frames), time.perf_counter()  # batches in the checkpoint file, and when
+    saved, saved_at = len(batches), time.perf_counter()  # batches in the checkpoint file, and when
+
+    def save():
+        store.write_checkpoint(history_table(settings.name, batches), len(batches), digest, checkpoint, record)
+
     own_evaluator = evaluator is None
     evaluator = evaluator or Evaluator(problem, problem.settings.workers)
     try:
@@ -116,31 +130,31 @@ def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = N
                 break  # the optimizer stopped by itself (e.g. CMA-ES without restarts left)
             X = asked[: settings.budget - evaluations]
             asking = time.perf_counter() - started
-            scored = problem.score(evaluator(X))
+            scored = problem.score_columns(evaluator(X))
             evaluating = time.perf_counter() - started - asking
-            frame = history_rows(problem, len(frames), evaluations, X, scored)
-            frames.append(frame)
+            batches.append(batch_columns(problem, len(batches), evaluations, X, scored))
             evaluations += len(X)
             started = time.perf_counter()
             if len(X) == len(asked):  # a batch cut by the budget ends the run untold
-                optimizer.tell(frame)
-            timing.append({"iteration": len(frames) - 1, "evaluations": len(X), "evaluate_s": evaluating,
+                optimizer.tell(scored)
+            timing.append({"iteration": len(batches) - 1, "evaluations": len(X), "evaluate_s": evaluating,
                            "ask_tell_s": asking + time.perf_counter() - started})
             if checkpoint is not None and (saved == 0 or time.perf_counter() - saved_at >= CHECKPOINT_SECONDS):
-                store.write_checkpoint(frames, digest, checkpoint, record)
-                saved, saved_at = len(frames), time.perf_counter()
-            best = incumbent(best, frame, settings.constraints)
+                save()
+                saved, saved_at = len(batches), time.perf_counter()
+            improved = incumbent(best, batches, settings.constraints)
             if on_batch is not None:
-                on_batch(evaluations, best.iloc[0])
-        if checkpoint is not None and len(frames) > saved:
-            store.write_checkpoint(frames, digest, checkpoint, record)
+                on_batch(evaluations, best_series(batches, improved))
+            best = improved
+        if checkpoint is not None and len(batches) > saved:
+            save()
     except BaseException:  # an interrupt, a dead pool, a failing callback: keep every completed batch
-        if checkpoint is not None and len(frames) > saved:
-            store.write_checkpoint(frames, digest, checkpoint, record)
+        if checkpoint is not None and len(batches) > saved:
+            save()
         raise
     finally:
         if own_evaluator:
             evaluator.close()
-    history = pd.concat(frames, ignore_index=True)
-    theta = best[list(PARAMETER_NAMES)].to_numpy(dtype=float)[0]
-    return TuneResult(theta, float(best.J.iloc[0]), history, pd.DataFrame(timing))
+    history = history_table(settings.name, batches)
+    theta = np.array([batches[best[2]][name][best[3]] for name in PARAMETER_NAMES], dtype=float)
+    return TuneResult(theta, float(best[0]), history, pd.DataFrame(timing))

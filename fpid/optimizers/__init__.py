@@ -4,7 +4,10 @@ import numpy as np
 
 
 def make_optimizer(problem, generator: np.random.Generator):
-    """The optimizer of problem.settings.optimizer, seeded from generator: ask() -> X (n, 6), tell(J, violation)."""
+    """The optimizer of problem.settings.optimizer, seeded from generator: ask() -> X (n, 6), tell(scored).
+
+    scored: the batch's score columns by name (J, violation, objective, metrics), a dict of arrays or a DataFrame.
+    """
     settings = problem.settings.optimizer
     if settings.name == "pso":
         from fpid.optimizers.swarm import ParticleSwarm as kind

@@ -63,7 +63,7 @@ class TreeParzen:
 
     def tell(self, scored) -> None:
         """Complete the asked trials with J, or with the objective and the violation as a constraint."""
-        for trial, J, excess, value in zip(self.trials, scored.J, scored.violation, scored.objective):
+        for trial, J, excess, value in zip(self.trials, scored["J"], scored["violation"], scored["objective"]):
             if self.constrained:
                 trial.set_user_attr("violation", float(excess))
                 self.study.tell(trial, float(value))

@@ -71,10 +71,11 @@ class PymooAlgorithm:
     def values(self, scored) -> dict:
         """pymoo's F (and G <= 0) for a scored batch: J, the unpenalised objective with the violation, or metrics."""
         if self.objectives:
-            return {"F": scored[list(self.objectives)].to_numpy(), "G": self.problem.constraints(scored)}
+            F = np.column_stack([np.asarray(scored[name], dtype=float) for name in self.objectives])
+            return {"F": F, "G": self.problem.constraints(scored)}
         if self.constrained:
-            return {"F": scored.objective.to_numpy()[:, None], "G": scored.violation.to_numpy()[:, None]}
-        return {"F": scored.J.to_numpy()[:, None]}
+            return {"F": np.asarray(scored["objective"])[:, None], "G": np.asarray(scored["violation"])[:, None]}
+        return {"F": np.asarray(scored["J"])[:, None]}
 
     def tell(self, scored) -> None:
         """Give the infills their values."""

@@ -1,5 +1,7 @@
 """Our PSO (fpid.pso.Swarm) as an optimizer: one swarm a batch."""
 
+import numpy as np
+
 from fpid.pso import Swarm
 
 
@@ -22,4 +24,4 @@ class ParticleSwarm:
 
     def tell(self, scored) -> None:
         """Move the swarm after its positions were scored (J and violation of each)."""
-        self.swarm.tell(scored.J.to_numpy(), scored.violation.to_numpy())
+        self.swarm.tell(np.asarray(scored["J"]), np.asarray(scored["violation"]))
