@@ -89,8 +89,8 @@ def scenarios(X: np.ndarray, repeats: int) -> None:
           f"alone: {batch_rate / single_rate:.2f}x")
 
 
-def pool(problem: Problem, X: np.ndarray, repeats: int) -> None:
-    """1 and 2 workers timed alternately on the SIMD kernel."""
+def pool(problem: Problem, X: np.ndarray, repeats: int) -> float:
+    """1 and 2 workers timed alternately on the SIMD kernel; the 2-worker particle-steps per second back."""
     with Evaluator(problem, 1) as one, Evaluator(problem, 2) as two:
         one(X), two(X)
         timings = {1: [], 2: []}
@@ -104,6 +104,7 @@ def pool(problem: Problem, X: np.ndarray, repeats: int) -> None:
               f"{steps / statistics.median(timings[workers]):.3g} particle-steps/s")
     print(f"speed-up 2 vs 1 worker: {statistics.median(timings[1]) / statistics.median(timings[2]):.2f}x "
           f"(median of paired ratios {statistics.median(ratios):.2f}x)")
+    return steps / statistics.median(timings[2])
 
 
 def wall(command: list[str]) -> float:
@@ -120,8 +121,11 @@ def wall(command: list[str]) -> float:
     return time.perf_counter() - start
 
 
-def runs(count: int, jobs: int) -> None:
-    """A warm paper run (figures and traces on), count times, and a jobs-seed sweep as the README recommends."""
+def runs(count: int, jobs: int, rate: float) -> None:
+    """A warm paper run (figures and traces on), count times, and a jobs-seed sweep as the README recommends.
+
+    rate: the 2-worker particle-steps per second, which prices the sweep's pure compute.
+    """
     import tempfile
 
     with tempfile.TemporaryDirectory() as folder:
@@ -133,7 +137,10 @@ def runs(count: int, jobs: int) -> None:
             took = wall(["-m", "fpid.run", "-m", "+experiment=paper", f"seed=range(0,{jobs})", "figures=false",
                          "traces=false", "progress=false", "workers=1", "hydra/launcher=joblib",
                          "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={folder}/sweep"])
-            print(f"{jobs}-job seed sweep (joblib, 2 jobs at a time, workers=1): {took:.1f} s wall")
+            settings = compose("paper").optimizer
+            compute = jobs * settings.budget * Problem(compose("paper")).settings.sim.samples / rate
+            print(f"{jobs}-job seed sweep (joblib, 2 jobs at a time, workers=1): {took:.1f} s wall, "
+                  f"{took / compute:.2f}x its pure compute ({compute:.1f} s at {rate:.3g} particle-steps/s)")
 
 
 def main(argv=None) -> None:
@@ -148,9 +155,9 @@ def main(argv=None) -> None:
     kernels(problem, args.particles, args.repeats)
     X = np.random.default_rng(0).uniform(*problem.bounds.T, (args.particles[0], 6))
     scenarios(X, args.repeats)
-    pool(problem, X, args.repeats)
+    rate = pool(problem, X, args.repeats)
     if args.warm_runs:
-        runs(args.warm_runs, args.sweep_jobs)
+        runs(args.warm_runs, args.sweep_jobs, rate)
 
 
 if __name__ == "__main__":
