@@ -1,6 +1,8 @@
 """Run figures: responses, control input, convergence, membership functions, fuzzy surfaces."""
 
+import hashlib
 import io
+import os
 from pathlib import Path
 
 import matplotlib
@@ -17,10 +19,10 @@ LABELS = {"pid": "PID", "fuzzy_pid": "fuzzy PID", "pso_fuzzy_pid": "PSO fuzzy PI
           "nominal_pso_fuzzy_pid": "PSO fuzzy PID, tuned nominal only"}
 
 
-def png(figure) -> bytes:
-    """A figure rendered as PNG bytes; the figure is closed."""
+def png(figure, tight: bool = True) -> bytes:
+    """A figure rendered as PNG bytes and closed; tight: cropped to its contents (one more draw; else its own layout)."""
     buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=120, bbox_inches="tight")
+    figure.savefig(buffer, format="png", dpi=120, bbox_inches="tight" if tight else None)
     plt.close(figure)
     return buffer.getvalue()
 
@@ -31,14 +33,14 @@ def write_png(data: bytes, path: Path) -> None:
         Path(temporary).write_bytes(data)
 
 
-def save(figure, path: Path) -> None:
+def save(figure, path: Path, tight: bool = True) -> None:
     """Save a figure as PNG atomically and close it."""
-    write_png(png(figure), path)
+    write_png(png(figure, tight), path)
 
 
 def traces_figure(traces: dict[str, pd.DataFrame], column: str, ylabel: str, title: str, until: float | None):
     """One line per controller of a trace column against time."""
-    figure, axis = plt.subplots(figsize=(7, 4))
+    figure, axis = plt.subplots(figsize=(7, 4), layout="constrained")
     for name, frame in traces.items():
         axis.plot(frame.t, frame[column], label=LABELS.get(name, name), lw=1.2)
     if column == "z":
@@ -55,7 +57,7 @@ def traces_figure(traces: dict[str, pd.DataFrame], column: str, ylabel: str, tit
 def convergence_figure(history: pd.DataFrame):
     """Best J so far against closed-loop evaluations."""
     best = history.J.cummin().to_numpy()
-    figure, axis = plt.subplots(figsize=(7, 4))
+    figure, axis = plt.subplots(figsize=(7, 4), layout="constrained")
     axis.plot(np.arange(1, best.size + 1), best, lw=1.2)
     name = str(history.optimizer.iloc[0]) if "optimizer" in history else "optimizer"
     axis.set(xlabel="closed-loop evaluations", ylabel="best J (eq. 7, dimensionless)", title=f"Convergence ({name})")
@@ -90,7 +92,8 @@ def surfaces_figure():
 
 def control_figure(traces: dict[str, pd.DataFrame], u_max: float):
     """Rudder command over the whole run and around the first command change, with the limits +-u_max."""
-    figure, (whole, zoom) = plt.subplots(1, 2, figsize=(13, 4), gridspec_kw={"width_ratios": [3, 2]})
+    figure, (whole, zoom) = plt.subplots(1, 2, figsize=(13, 4), gridspec_kw={"width_ratios": [3, 2]},
+                                         layout="constrained")
     first = next(iter(traces.values()))
     changes = np.flatnonzero(np.diff(first.r.to_numpy(), prepend=0.0))
     start = float(first.t.iloc[changes[0]]) if changes.size else 0.0
@@ -105,22 +108,46 @@ def control_figure(traces: dict[str, pd.DataFrame], u_max: float):
     whole.set_title(f"Control input (dashed: the limits ±{u_max:g})")
     zoom.set_title(f"The first 1.5 s after the command change at t = {start:g} s")
     whole.legend(fontsize=8)
-    figure.tight_layout()
     return figure
 
 
+FUZZY_FIGURES = {"membership.png": membership_figure, "surfaces.png": surfaces_figure}
+
+
+def figure_cache() -> Path:
+    """Where the fuzzy layer's figures are kept: one folder per version of the code and of matplotlib that draw them."""
+    import fpid.fuzzy
+
+    drawn_by = Path(fpid.fuzzy.__file__).read_bytes() + Path(__file__).read_bytes()
+    key = hashlib.sha256(drawn_by + matplotlib.__version__.encode()).hexdigest()[:16]
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "fpid" / "figures" / key
+
+
 def fuzzy_layer_png() -> dict[str, bytes]:
-    """The figures that need no run, rendered: membership functions and the three correction surfaces."""
-    return {"membership.png": png(membership_figure()), "surfaces.png": png(surfaces_figure())}
+    """Membership functions and correction surfaces as PNG, drawn once (0.8 s) and then read from `figure_cache()`."""
+    # no run changes them; an unwritable cache only means drawing them every time
+    folder = figure_cache()
+    try:
+        return {name: (folder / name).read_bytes() for name in FUZZY_FIGURES}
+    except OSError:
+        rendered = {name: png(draw()) for name, draw in FUZZY_FIGURES.items()}
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        for name, data in rendered.items():
+            write_png(data, folder / name)
+    except OSError:
+        pass
+    return rendered
 
 
 def write_figures(directory: Path, traces: dict[str, pd.DataFrame], history: pd.DataFrame, u_max: float,
                   rendered: dict[str, bytes] | None = None) -> None:
     """All run figures into directory/figures/ (the fuzzy layer's from `rendered` when given)."""
     folder = Path(directory) / "figures"
-    save(traces_figure(traces, "z", "depth z (m)", "Depth step response", None), folder / "step_response.png")
-    save(control_figure(traces, u_max), folder / "control_input.png")
-    save(convergence_figure(history), folder / "convergence.png")
+    # laid out by matplotlib's constrained layout, so each is drawn once (a tight crop draws it twice)
+    save(traces_figure(traces, "z", "depth z (m)", "Depth step response", None), folder / "step_response.png", False)
+    save(control_figure(traces, u_max), folder / "control_input.png", False)
+    save(convergence_figure(history), folder / "convergence.png", False)
     for name, data in (rendered or fuzzy_layer_png()).items():
         write_png(data, folder / name)
 

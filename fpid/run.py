@@ -1,5 +1,6 @@
 """The Hydra app: `python -m fpid.run +experiment=paper` tunes, compares and writes one run."""
 
+import logging
 import os
 import shutil
 import signal
@@ -25,6 +26,9 @@ from fpid.provenance import RunLock, RunRecord
 from fpid.report import comparison_table, paper_condition
 from fpid.tuning import tune
 from fpid.used_folder import check_folder
+
+
+FINISHED_ALONE = []  # a single run (not a sweep) that completed appends True: the process may end without teardown
 
 
 class Interrupted(Exception):
@@ -248,6 +252,8 @@ def main(cfg: DictConfig) -> None:
             record = RunRecord(directory, overrides)
             run(cfg, directory)
             record.finish("complete")
+        if sweep_dir is None:
+            FINISHED_ALONE.append(True)
     except (ValueError, store.RunFileError) as error:
         if debug:
             traceback.print_exc()
@@ -274,6 +280,11 @@ if __name__ == "__main__":
         sys.exit(2)
     try:
         main()
+        if FINISHED_ALONE:  # every file is written and closed: skip the interpreter's teardown (about 0.3 s)
+            logging.shutdown()
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(0)
     except KeyboardInterrupt:  # between a sweep's jobs, outside any run's own handler
         print("\nfpid: interrupted between jobs; repeat the same command with resume=true (and the same "
               "hydra.sweep.dir) to go on", file=sys.stderr)

@@ -1,8 +1,22 @@
 """Shared fixtures: composed configs and problems, Hydra state cleared after each use."""
 
+import os
+
 import pytest
 
 import fpid
+
+
+@pytest.fixture(scope="session", autouse=True)
+def figure_cache(tmp_path_factory):
+    """The fuzzy layer's figures cached in a folder of this session (runs started by tests inherit it), not ~/.cache."""
+    previous = os.environ.get("XDG_CACHE_HOME")
+    os.environ["XDG_CACHE_HOME"] = str(tmp_path_factory.mktemp("cache"))
+    yield
+    if previous is None:
+        os.environ.pop("XDG_CACHE_HOME")
+    else:
+        os.environ["XDG_CACHE_HOME"] = previous
 
 
 @pytest.fixture(scope="session")

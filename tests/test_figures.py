@@ -1,0 +1,31 @@
+"""The fuzzy layer's figures: drawn once per version of the code that draws them, then read back."""
+
+import matplotlib
+import pytest
+
+from fpid import figures
+
+
+def test_fuzzy_layer_figures_are_drawn_once_and_read_back(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    first = figures.fuzzy_layer_png()
+    folder = figures.figure_cache()
+    assert folder.is_relative_to(tmp_path) and sorted(path.name for path in folder.iterdir()) == sorted(first)
+    monkeypatch.setattr(figures, "FUZZY_FIGURES", {name: lambda: pytest.fail("drawn again") for name in first})
+    assert figures.fuzzy_layer_png() == first
+
+
+def test_another_matplotlib_draws_them_again(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    before = figures.figure_cache()
+    monkeypatch.setattr(matplotlib, "__version__", matplotlib.__version__ + ".other")
+    assert figures.figure_cache() != before
+
+
+def test_an_unwritable_cache_only_costs_the_drawing(tmp_path, monkeypatch):
+    blocked = tmp_path / "not-a-folder"
+    blocked.write_text("")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocked))
+    rendered = figures.fuzzy_layer_png()
+    assert set(rendered) == {"membership.png", "surfaces.png"}
+    assert all(data.startswith(b"\x89PNG") for data in rendered.values())
