@@ -1,5 +1,6 @@
 """The Hydra app: `python -m fpid.run +experiment=paper` tunes, compares and writes one run."""
 
+import atexit
 import logging
 import os
 import shutil
@@ -26,9 +27,6 @@ from fpid.provenance import RunLock, RunRecord
 from fpid.report import comparison_table, paper_condition
 from fpid.tuning import tune
 from fpid.used_folder import check_folder
-
-
-FINISHED_ALONE = []  # a single run (not a sweep) that completed appends True: the process may end without teardown
 
 
 class Interrupted(Exception):
@@ -216,6 +214,19 @@ def _end(record, status: str, directory: Path, keep: bool) -> None:
     _discard_if_fresh(directory, keep)
 
 
+def end_without_teardown() -> None:
+    """Exit 0 once Hydra returned: exit handlers run; module teardown (0.3 s) and idle joblib workers' (0.5 s) skipped."""
+    loky = sys.modules.get("joblib.externals.loky.reusable_executor")
+    executor = getattr(loky, "_executor", None)
+    if executor is not None:  # the joblib launcher's workers have finished their jobs: stop them now
+        executor.shutdown(wait=True, kill_workers=True)
+    atexit._run_exitfuncs()  # joblib's and multiprocessing's clean-ups, flushed logs
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
+
+
 def interrupt_message(directory: Path, name: str, sweep_dir: Path | None = None) -> str:
     """What an interrupt leaves: how to resume from the checkpoint, or that there is nothing to resume."""
     checkpoint = directory / store.CHECKPOINT
@@ -252,8 +263,6 @@ def main(cfg: DictConfig) -> None:
             record = RunRecord(directory, overrides)
             run(cfg, directory)
             record.finish("complete")
-        if sweep_dir is None:
-            FINISHED_ALONE.append(True)
     except (ValueError, store.RunFileError) as error:
         if debug:
             traceback.print_exc()
@@ -280,11 +289,7 @@ if __name__ == "__main__":
         sys.exit(2)
     try:
         main()
-        if FINISHED_ALONE:  # every file is written and closed: skip the interpreter's teardown (about 0.3 s)
-            logging.shutdown()
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(0)
+        end_without_teardown()
     except KeyboardInterrupt:  # between a sweep's jobs, outside any run's own handler
         print("\nfpid: interrupted between jobs; repeat the same command with resume=true (and the same "
               "hydra.sweep.dir) to go on", file=sys.stderr)

@@ -8,8 +8,8 @@ from hydra.types import RunMode
 from omegaconf import OmegaConf
 
 from fpid.hydra_compose import CONFIG_DIR
-from hydra_plugins.fpid_sweeper import composition_cache
-from hydra_plugins.fpid_sweeper.composition_cache import CachingConfigLoader
+from fpid import sweep_compose
+from fpid.sweep_compose import CachingConfigLoader
 
 JOBS = [
     *[["+experiment=paper", f"seed={seed}", "fitness.weights.itae=2.0", "figures=false"] for seed in range(3)],
@@ -28,12 +28,12 @@ JOBS = [
 @pytest.fixture
 def master():
     """The sweep's master config and Hydra's own loader, as `python -m fpid.run -m` has them."""
-    composition_cache._COMPOSED.clear()
+    sweep_compose._COMPOSED.clear()
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
         loader = GlobalHydra.instance().config_loader()
         config = loader.load_configuration("config", ["hydra.sweep.dir=/tmp/fpid-sweep"], RunMode.MULTIRUN)
         yield loader, config
-    composition_cache._COMPOSED.clear()
+    sweep_compose._COMPOSED.clear()
 
 
 def test_every_job_equals_hydras_composition(master, monkeypatch):

@@ -7,7 +7,7 @@ from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.types import HydraContext
 
-from hydra_plugins.fpid_sweeper.composition_cache import CachingConfigLoader, signature
+from fpid.sweep_compose import CachingConfigLoader, signature
 
 
 class FpidSweeper(BasicSweeper):

@@ -5,6 +5,8 @@ Hydra composes each job from the YAML files again (about 0.1 s). This loader com
 with Hydra, keeps a copy, and makes every later one from it by Hydra's own override step on the values
 that differ, its override lists and its override_dirname. Anything else (another group, a key added or
 deleted, a dict or list value, a hydra.* value, a repeated key) goes to Hydra unchanged.
+It lives here, not in hydra_plugins/: Hydra re-executes its plugin modules when it scans them, which would
+empty the cache in every launcher process.
 """
 
 import copy
