@@ -6,7 +6,7 @@ import signal
 import threading
 from pathlib import Path
 
-from fpid.store import RunFileError
+from fpid.files import RunFileError
 
 
 def _child(directory: Path, connection) -> None:

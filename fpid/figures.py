@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from fpid.fuzzy import OUTPUTS, TERMS, infer, membership  # noqa: E402
-from fpid.store import atomic_path  # noqa: E402
+from fpid.files import atomic_path  # noqa: E402
 
 LABELS = {"pid": "PID", "fuzzy_pid": "fuzzy PID", "pso_fuzzy_pid": "PSO fuzzy PID",
           "nominal_pso_fuzzy_pid": "PSO fuzzy PID, tuned nominal only"}

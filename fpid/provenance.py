@@ -10,7 +10,7 @@ import time
 from importlib import metadata
 from pathlib import Path
 
-from fpid.store import atomic_path
+from fpid.files import atomic_path
 
 PACKAGES = ("fpid", "numpy", "scipy", "numba", "pandas", "pyarrow", "hydra-core", "mcap", "pymoo", "optuna")
 ROOT = Path(__file__).resolve().parent.parent

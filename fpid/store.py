@@ -1,9 +1,6 @@
 """Run files: atomic Parquet, MCAP traces (JSON + jsonschema), checkpoints, and readers."""
 
 import json
-import os
-import tempfile
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -12,10 +9,10 @@ import pandas as pd
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
+from fpid.files import CHECKPOINT, RunFileError, RunWriteError, atomic_path  # noqa: F401 (store.CHECKPOINT, ...)
 from fpid.kernel import TRACE_FIELDS
 
 TABLES = ("metrics", "params", "history")
-CHECKPOINT = "checkpoint.json"  # digest and size of the checkpoint; its batches are in CHECKPOINT_TABLE
 CHECKPOINT_TABLE = "checkpoint.parquet"
 OLD_CHECKPOINT = "checkpoint.pkl"
 STATE_SCHEMA = {
@@ -28,39 +25,6 @@ STATE_SCHEMA = {
 
 
 MESSAGE = "{" + ", ".join(f'"{name}": %r' for name in TRACE_FIELDS) + "}"  # one JSON message per step
-
-
-class RunFileError(ValueError):
-    """A run file is missing, truncated or unreadable."""
-
-
-class RunWriteError(RunFileError):
-    """A run file could not be written: a full disk, an unwritable or read-only folder."""
-
-
-@contextmanager
-def atomic_path(path: Path):
-    """Yield a temporary path beside `path`; rename it onto `path` only if the block succeeds.
-
-    An OSError (ENOSPC, EACCES, EROFS, ...) becomes RunWriteError naming the file; no temporary is left.
-    """
-    path = Path(path)
-    temporary = None
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        os.close(handle)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(temporary, 0o666 & ~umask)
-        yield Path(temporary)
-        os.replace(temporary, path)
-    except BaseException as error:
-        if temporary is not None:
-            Path(temporary).unlink(missing_ok=True)
-        if isinstance(error, OSError):
-            raise RunWriteError(f"{path}: cannot write ({error.strerror or error})") from None
-        raise
 
 
 def write_table(frame: pd.DataFrame, path: Path) -> None:

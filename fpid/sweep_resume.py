@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from fpid.config import split_override
-from fpid.store import atomic_path
+from fpid.files import atomic_path
 
 SNAPSHOT = ".resume_snapshot.json"  # in the sweep dir: each complete job's .hydra files as they were
 
