@@ -1,5 +1,6 @@
 """run.json: which code, interpreter, packages, host and command made a run, when, and how it ended."""
 
+import functools
 import json
 import os
 import platform
@@ -16,6 +17,7 @@ PACKAGES = ("fpid", "numpy", "scipy", "numba", "pandas", "pyarrow", "hydra-core"
 ROOT = Path(__file__).resolve().parent.parent
 
 
+@functools.cache  # once per process: the code it loaded is the code every later run in it runs
 def code_version() -> dict:
     """The git commit and whether the tree differs from it; the package version outside a git checkout."""
     try:
@@ -29,8 +31,9 @@ def code_version() -> dict:
     return {"package_version": metadata.version("fpid")}
 
 
+@functools.cache
 def package_versions() -> dict:
-    """Installed versions of the packages that shape a result."""
+    """Installed versions of the packages that shape a result (once per process)."""
     versions = {}
     for name in PACKAGES:
         try:
@@ -48,7 +51,7 @@ class RunRecord:
         self.started = time.time()
         self.record = {"status": "running", "start": _stamp(self.started), "end": None, "wall_s": None,
                        "command": [sys.executable, *sys.argv], "overrides": list(overrides), **code_version(),
-                       "python": platform.python_version(), "packages": package_versions(),
+                       "python": platform.python_version(), "packages": dict(package_versions()),
                        "host": socket.gethostname(), "pid": os.getpid()}
         self._write()
 
