@@ -1,0 +1,1 @@
+"""Analysis of fpid runs: seed and sweep aggregation, robustness, the fuzzy layer's share."""

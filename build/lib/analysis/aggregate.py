@@ -1,0 +1,204 @@
+"""python -m analysis.aggregate SWEEP_DIR: seeds and sweeps -> aggregate.parquet, figures, report.md."""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from omegaconf import OmegaConf
+
+from analysis.common import (
+    find_runs,
+    markdown_table,
+    parse_value,
+    report_errors,
+    run_overrides,
+    write_text,
+)
+from analysis.runs import status_of
+from fpid import store
+from fpid.store import RunFileError
+from fpid.figures import UNITS, save
+from fpid.problem import METRIC_COLUMNS, METRIC_NAMES
+from fpid.config import Settings
+from fpid.report import PAPER, paper_condition
+
+DEFAULT = "(not set)"  # the label of a swept key a run did not override
+IGNORED_KEYS = ("seed", "resume", "overwrite", "workers", "progress", "debug", "figures", "traces")  # never change a result
+
+
+def collect(sweep_dir) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
+    """Long metrics (one row per run, controller, metric), best-J curves, and the swept keys."""
+    runs = find_runs(sweep_dir)
+    for job in sorted(path.parent.parent for path in Path(sweep_dir).rglob(".hydra/config.yaml")):
+        if job not in runs:  # a job that left no results: name it rather than drop it silently
+            record = json.loads((job / "run.json").read_text()) if (job / "run.json").is_file() else {}
+            print(f"analysis.aggregate: {job}: no metrics.parquet ({status_of(job, record)}); left out",
+                  file=sys.stderr)
+    overrides = [run_overrides(run) for run in runs]
+    keys = sorted({key for pairs in overrides for key in pairs})
+    swept = [key for key in keys if not key.startswith("hydra") and key not in IGNORED_KEYS
+             and len({pairs.get(key) for pairs in overrides}) > 1]
+    values = {key: [parse_value(pairs[key]) if key in pairs else DEFAULT for pairs in overrides] for key in swept}
+    for key, column in values.items():  # a key some runs do not set, or that is not a number: text throughout
+        if not all(isinstance(value, float) for value in column):
+            values[key] = [str(value) for value in column]
+    long_rows, curves = [], []
+    for index, (run, pairs) in enumerate(zip(runs, overrides)):
+        labels = {key: values[key][index] for key in swept}
+        seed = parse_value(pairs.get("seed", "0"))
+        comparable = is_paper_condition(run)
+        metrics = store.read_table(run / "metrics.parquet")
+        for row in metrics.itertuples(index=False):
+            for metric in [name for name in METRIC_NAMES + ("J", "stable") if name in metrics.columns]:
+                long_rows.append({**labels, "run": run.name, "seed": seed, "controller": row.controller,
+                                  "metric": metric, "value": float(getattr(row, metric)),
+                                  "paper_condition": comparable})
+        history = store.read_table(run / "history.parquet")
+        best = history.J.cummin().to_numpy()
+        curves.append(pd.DataFrame({**labels, "run": str(run), "evaluation": np.arange(1, best.size + 1),
+                                    "best_J": best}))
+    return pd.DataFrame(long_rows), pd.concat(curves, ignore_index=True), swept
+
+
+def is_paper_condition(run: Path) -> bool:
+    """True when the run's config is the paper's condition (1 m step at t = 1 s, nominal plant); False without one."""
+    path = run / ".hydra" / "config.yaml"
+    if not path.is_file():
+        return False
+    try:
+        return paper_condition(Settings.parse(OmegaConf.load(path))) is None
+    except ValueError:
+        return False
+
+
+def summarise(long: pd.DataFrame, swept: list[str]) -> pd.DataFrame:
+    """mean, std (ddof = 1), min, max, n per swept values, controller and metric."""
+    grouped = long.groupby(swept + ["controller", "metric"], sort=False).value
+    table = grouped.agg(mean="mean", std=lambda v: v.std(ddof=1), min="min", max="max", n="count").reset_index()
+    return table[["controller", "metric", "mean", "std", "min", "max", "n"] + swept]
+
+
+def condition_labels(frame: pd.DataFrame, swept: list[str]) -> pd.Series:
+    """One label per row naming its swept values ('all runs' when nothing is swept)."""
+    if not swept:
+        return pd.Series("all runs", index=frame.index)
+    return frame[swept].astype(str).apply(lambda row: ", ".join(f"{k}={v}" for k, v in zip(swept, row)), axis=1)
+
+
+def strip_figure(long: pd.DataFrame, swept: list[str]):
+    """Each metric per controller and condition across runs (points; x: not stable) with the mean (bar); never pooled."""
+    metrics = list(METRIC_COLUMNS)
+    long = long.assign(condition=condition_labels(long, swept))
+    verdicts = long[long.metric == "stable"]
+    unstable = set(zip(verdicts.run[verdicts.value == 0.0], verdicts.controller[verdicts.value == 0.0],
+                       verdicts.condition[verdicts.value == 0.0]))
+    conditions = list(dict.fromkeys(long.condition))
+    controllers = list(dict.fromkeys(long.controller))
+    rows = len(conditions)
+    figure, axes = plt.subplots(rows, len(metrics), figsize=(3.2 * len(metrics), 3.0 * rows), squeeze=False)
+    rng = np.random.default_rng(0)
+    for r, condition in enumerate(conditions):
+        for axis, metric in zip(axes[r], metrics):
+            for index, controller in enumerate(controllers):
+                picked = long[(long.metric == metric) & (long.controller == controller) & (long.condition == condition)]
+                values = picked.value.to_numpy()
+                bad = np.array([key in unstable for key in zip(picked.run, picked.controller, picked.condition)],
+                               dtype=bool)
+                x = index + rng.uniform(-0.12, 0.12, values.size)
+                axis.scatter(x[~bad], values[~bad], s=14, alpha=0.7, color=f"C{index}")
+                axis.scatter(x[bad], values[bad], s=24, marker="x", color="red",
+                             label="not stable" if bad.any() else None)
+                if values.size:
+                    axis.hlines(values.mean(), index - 0.3, index + 0.3, color="k")
+            axis.set_xticks(range(len(controllers)), [c.replace("_", "\n") for c in controllers], fontsize=8)
+            axis.set_ylabel(UNITS[metric], fontsize=8)
+            axis.grid(alpha=0.3)
+        axes[r, 0].set_title(condition, fontsize=9, loc="left")
+    figure.tight_layout()
+    return figure
+
+
+def convergence_band_figure(curves: pd.DataFrame, swept: list[str]):
+    """Best J against evaluations: mean with a min-max band across runs, one band per condition."""
+    curves = curves.assign(condition=condition_labels(curves, swept))
+    figure, axis = plt.subplots(figsize=(7, 4))
+    for condition, group in curves.groupby("condition", sort=False):
+        by_step = group.groupby("evaluation").best_J
+        mean, low, high = by_step.mean(), by_step.min(), by_step.max()
+        axis.fill_between(mean.index, low, high, alpha=0.25)
+        axis.plot(mean.index, mean, label=f"{condition} ({group.run.nunique()} runs)")
+    axis.set(xlabel="closed-loop evaluations", ylabel="best J (eq. 7, each condition's own baseline)",
+             title="Convergence: mean and min-max across runs")
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=7)
+    return figure
+
+
+def report(table: pd.DataFrame, swept: list[str], n_runs: int, comparable: dict) -> str:
+    """report.md: mean ± std tables per swept setting; the paper's values beside groups of its own condition."""
+    lines = [f"# Sweep aggregate ({n_runs} runs)", "",
+             "Mean ± std (ddof = 1) over runs (a single run shows its value); the paper's single run beside "
+             "groups whose condition is the paper's (1 m step at t = 1 s, nominal plant, no disturbance).", ""]
+    groups = table.groupby(swept, sort=False) if swept else [((), table)]
+    for values, group in groups:
+        key = values if isinstance(values, tuple) else (values,)
+        if swept:
+            values = values if isinstance(values, tuple) else (values,)
+            lines += [f"## {', '.join(f'{k} = {v}' for k, v in zip(swept, values))}", ""]
+        rows = []
+        for controller in dict.fromkeys(group.controller):
+            cells = {"controller": controller}
+            for metric in METRIC_COLUMNS:
+                hit = group[(group.controller == controller) & (group.metric == metric)].iloc[0]
+                spread = "" if hit["n"] < 2 else f" ± {hit['std']:.2g}"
+                cells[metric] = f"{hit['mean']:.4g}{spread}"
+            verdict = group[(group.controller == controller) & (group.metric == "stable")]
+            if not verdict.empty:
+                cells["stable"] = f"{verdict['mean'].iloc[0] * 100:.0f} % of runs"
+            cells["n"] = str(int(hit["n"]))
+            rows.append(cells)
+        if comparable.get(key, False):
+            for controller, values_paper in PAPER.items():
+                rows.append({"controller": f"paper {controller}",
+                             **{m: f"{values_paper[m]:.4g}" for m in METRIC_COLUMNS},
+                             **({"stable": "-"} if "stable" in rows[0] else {}), "n": "1"})
+        lines += [markdown_table(pd.DataFrame(rows)), ""]
+    lines += ["![metrics across runs](metrics_across_runs.png)", "", "![convergence](convergence_band.png)", ""]
+    return "\n".join(lines)
+
+
+def aggregate(sweep_dir) -> pd.DataFrame:
+    """Write aggregate.parquet, the figures and report.md into sweep_dir; the table back."""
+    sweep_dir = Path(sweep_dir)
+    if (sweep_dir / "metrics.parquet").is_file():
+        raise RunFileError(f"{sweep_dir}: one run, not a sweep; give the folder of a sweep (or of several runs), "
+                           f"e.g. {sweep_dir.parent}; a single run's table is in its run.log")
+    long, curves, swept = collect(sweep_dir)
+    table = summarise(long, swept)
+    store.write_table(table, sweep_dir / "aggregate.parquet")
+    save(strip_figure(long, swept), sweep_dir / "metrics_across_runs.png")
+    save(convergence_band_figure(curves, swept), sweep_dir / "convergence_band.png")
+    if swept:
+        flags = long.groupby(swept, sort=False).paper_condition.all().items()
+        comparable = {key if isinstance(key, tuple) else (key,): bool(flag) for key, flag in flags}
+    else:
+        comparable = {(): bool(long.paper_condition.all())}
+    write_text(report(table, swept, long.run.nunique(), comparable), sweep_dir / "report.md")
+    return table
+
+
+def main(argv=None) -> None:
+    """Command line entry point."""
+    parser = argparse.ArgumentParser(prog="python -m analysis.aggregate", description=__doc__)
+    parser.add_argument("sweep_dir", type=Path)
+    args = parser.parse_args(argv)
+    table = report_errors("analysis.aggregate", lambda: aggregate(args.sweep_dir))
+    print(f"{len(table)} rows -> {args.sweep_dir / 'aggregate.parquet'}, report.md")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,88 @@
+"""Finding runs, reading their configs and overrides, writing reports atomically."""
+
+import sys
+from pathlib import Path
+
+import yaml
+from omegaconf import DictConfig, OmegaConf
+
+from fpid.config import split_override
+from fpid.store import RunFileError, atomic_path
+
+
+def find_runs(sweep_dir) -> list[Path]:
+    """Run directories (holding metrics.parquet) below sweep_dir, in path order."""
+    sweep_dir = Path(sweep_dir)
+    if not sweep_dir.is_dir():
+        raise RunFileError(f"{sweep_dir}: not a directory")
+    runs = sorted({path.parent for path in sweep_dir.rglob("metrics.parquet")})
+    if not runs:
+        raise RunFileError(f"{sweep_dir}: no run directories (no metrics.parquet below it)")
+    return runs
+
+
+def run_overrides(run_dir: Path) -> dict[str, str]:
+    """The command-line overrides of a run, key -> value text (from .hydra/overrides.yaml)."""
+    path = Path(run_dir) / ".hydra" / "overrides.yaml"
+    if not path.is_file():
+        raise RunFileError(f"{path}: missing")
+    pairs = {}
+    for item in yaml.safe_load(path.read_text()) or []:
+        key, value = split_override(item)
+        pairs[key] = value
+    return pairs
+
+
+def run_config(run_dir: Path) -> DictConfig:
+    """The composed config a run used (from .hydra/config.yaml)."""
+    if not Path(run_dir).is_dir():
+        raise RunFileError(f"{run_dir}: not a run directory")
+    path = Path(run_dir) / ".hydra" / "config.yaml"
+    if not path.is_file():
+        jobs = sorted(job.parent.parent for job in Path(run_dir).glob("*/.hydra/config.yaml"))
+        if jobs:
+            raise RunFileError(f"{run_dir}: a sweep folder of {len(jobs)} runs, not a run; give one of its jobs, "
+                               f"e.g. {jobs[0]}")
+        raise RunFileError(f"{path}: missing")
+    return OmegaConf.load(path)
+
+
+def variant(cfg, changes: dict) -> DictConfig:
+    """A resolved copy of cfg with dotted keys set."""
+    copy = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    for key, value in changes.items():
+        OmegaConf.update(copy, key, value, force_add=True)
+    return copy
+
+
+def parse_value(text: str):
+    """A swept value as a number where it is one, else the text."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def write_text(text: str, path: Path) -> None:
+    """Write a text file atomically."""
+    with atomic_path(path) as temporary:
+        Path(temporary).write_text(text)
+
+
+def markdown_table(frame) -> str:
+    """A DataFrame as a GitHub markdown table."""
+    columns = [str(column) for column in frame.columns]
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    for row in frame.itertuples(index=False):
+        cells = [f"{value:.4g}" if isinstance(value, float) else str(value) for value in row]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def report_errors(command: str, action):
+    """Run action(); a bad input or damaged run file becomes one line on stderr and exit code 2."""
+    try:
+        return action()
+    except (ValueError, RunFileError) as error:
+        print(f"{command}: error: {error}", file=sys.stderr)
+        sys.exit(2)
