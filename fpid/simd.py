@@ -21,6 +21,7 @@ from fpid.kernel import COMMAND_BOUND, TAIL_SHARE, command_scale, final_metrics
 
 BLOCKS = (32, 16, 8)  # particles per block, widest first; 8 doubles are one AVX-512 register
 STATES = 4  # plant states, a compile-time constant: a plant of another order uses the reference kernel
+OUTPUT_BITS = 4 * CORNER_BITS  # one output's four corner rules in the packed word
 SIXTH = 1.0 / 6.0  # m3 of the end sets, as `fpid.fuzzy.set_constants` computes it
 UNIVERSE = 3.0
 
@@ -46,6 +47,12 @@ def _floats(rows, block):
 
 
 @njit(inline="always")
+def _words(rows, block):
+    """A stack array of rows x block int32, row by row."""
+    return carray(_stack(rows, block, np.int32), rows * block)
+
+
+@njit(inline="always")
 def _integers(rows, block):
     """A stack array of rows x block int64, row by row."""
     return carray(_stack(rows, block, np.int64), rows * block)
@@ -66,6 +73,7 @@ def blocks(count: int) -> list[tuple[int, int, int]]:
 @njit(inline="always")
 def _fired(k, f0, f1, f2, f3, a, b, c, d):
     """Degree of output set k: the largest weight among the corners whose rule concludes k, else 0."""
+    k = np.int32(k)
     a = a if f0 == k else 0.0
     b = b if f1 == k else 0.0
     c = c if f2 == k else 0.0
@@ -112,7 +120,9 @@ def compiled_kernel(block: int):
         saturation_level = saturation_fraction * u_max
         tail_start = n_samples - 1 - int(TAIL_SHARE * (n_samples - 1))
         filter_gain = 1.0 / (filter_time + dt)
-        mask = (1 << CORNER_BITS) - 1
+        mask, corner = np.int32((1 << CORNER_BITS) - 1), np.int32(CORNER_BITS)
+        corner_2, corner_3 = np.int32(2 * CORNER_BITS), np.int32(3 * CORNER_BITS)
+        output_mask = (1 << OUTPUT_BITS) - 1
         # per-particle parameters, lane by lane
         kp0, ki0, kd0 = _floats(1, block), _floats(1, block), _floats(1, block)
         ke, kec, ku = _floats(1, block), _floats(1, block), _floats(1, block)
@@ -129,7 +139,7 @@ def compiled_kernel(block: int):
         z, error, true_error = _floats(1, block), _floats(1, block), _floats(1, block)
         derivative, drive = _floats(1, block), _floats(1, block)
         w00, w10, w01, w11 = _floats(1, block), _floats(1, block), _floats(1, block), _floats(1, block)
-        code, live = _integers(1, block), _integers(1, block)
+        code, live = _words(3, block), _integers(1, block)  # code: each output's four corner rules, 32-bit
         area, moment = _floats(3, block), _floats(3, block)  # per output, lane by lane
         for s in range(n_scenarios):
             # the 4 x 4 plant as scalars, summed in the reference's order (acc = B u, then + A[i, j] x[j] for j = 0..3)
@@ -197,13 +207,15 @@ def compiled_kernel(block: int):
                         w10[lane] = min(fe, 1.0 - fc)
                         w01[lane] = min(1.0 - fe, fc)
                         w11[lane] = min(fe, fc)
-                        code[lane] = packed[i_e * 6 + i_ec]
+                        word = packed[i_e * 6 + i_ec]
+                        code[lane] = np.int32(word & output_mask)
+                        code[block + lane] = np.int32((word >> OUTPUT_BITS) & output_mask)
+                        code[2 * block + lane] = np.int32(word >> (2 * OUTPUT_BITS))
                     for o in range(3):
-                        shift = CORNER_BITS * 4 * o
-                        for lane in range(block):
-                            word = code[lane] >> shift
-                            f0, f1 = word & mask, (word >> CORNER_BITS) & mask
-                            f2, f3 = (word >> (2 * CORNER_BITS)) & mask, (word >> (3 * CORNER_BITS)) & mask
+                        for lane in range(block):  # 32-bit fields: half the register width of int64
+                            word = code[o * block + lane]
+                            f0, f1 = word & mask, (word >> corner) & mask
+                            f2, f3 = (word >> corner_2) & mask, word >> corner_3
                             a, b, c, d = w00[lane], w10[lane], w01[lane], w11[lane]
                             v0, v1 = _fired(0, f0, f1, f2, f3, a, b, c, d), _fired(1, f0, f1, f2, f3, a, b, c, d)
                             v2, v3 = _fired(2, f0, f1, f2, f3, a, b, c, d), _fired(3, f0, f1, f2, f3, a, b, c, d)
