@@ -108,7 +108,7 @@ def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = N
     batches: list[dict] = []
     best = None
     if resume:
-        frames = store.read_checkpoint(checkpoint, digest, settings_record(problem))
+        frames = store.read_checkpoint(checkpoint, digest, record)
         replay(optimizer, frames, settings.name)
         for frame in frames:
             batches.append({key: frame[key].to_numpy() for key in frame.columns if key != "optimizer"})
@@ -142,10 +142,9 @@ def tune(cfg, *, problem: Problem | None = None, evaluator: Evaluator | None = N
             if checkpoint is not None and (saved == 0 or time.perf_counter() - saved_at >= CHECKPOINT_SECONDS):
                 save()
                 saved, saved_at = len(batches), time.perf_counter()
-            improved = incumbent(best, batches, settings.constraints)
+            best = incumbent(best, batches, settings.constraints)
             if on_batch is not None:
-                on_batch(evaluations, best_series(batches, improved))
-            best = improved
+                on_batch(evaluations, best_series(batches, best))
         if checkpoint is not None and len(batches) > saved:
             save()
     except BaseException:  # an interrupt, a dead pool, a failing callback: keep every completed batch
