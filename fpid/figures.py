@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from fpid.fuzzy import OUTPUTS, TERMS, infer, membership  # noqa: E402
-from fpid.files import atomic_path  # noqa: E402
+from fpid.files import RunWriteError, atomic_path  # noqa: E402
 
 LABELS = {"pid": "PID", "fuzzy_pid": "fuzzy PID", "pso_fuzzy_pid": "PSO fuzzy PID",
           "nominal_pso_fuzzy_pid": "PSO fuzzy PID, tuned nominal only"}
@@ -114,29 +114,36 @@ def control_figure(traces: dict[str, pd.DataFrame], u_max: float):
 FUZZY_FIGURES = {"membership.png": membership_figure, "surfaces.png": surfaces_figure}
 
 
-def figure_cache() -> Path:
-    """Where the fuzzy layer's figures are kept: one folder per version of the code and of matplotlib that draw them."""
+def figure_cache() -> Path | None:
+    """Where the fuzzy layer's figures are kept: a folder per version of the code and matplotlib that draw them."""
     import fpid.fuzzy
 
     drawn_by = Path(fpid.fuzzy.__file__).read_bytes() + Path(__file__).read_bytes()
     key = hashlib.sha256(drawn_by + matplotlib.__version__.encode()).hexdigest()[:16]
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "fpid" / "figures" / key
+    try:
+        root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    except RuntimeError:  # no home directory to be found: no cache
+        return None
+    return root / "fpid" / "figures" / key
 
 
 def fuzzy_layer_png() -> dict[str, bytes]:
     """Membership functions and correction surfaces as PNG, drawn once (0.8 s) and then read from `figure_cache()`."""
     # no run changes them; an unwritable cache only means drawing them every time
     folder = figure_cache()
-    try:
-        return {name: (folder / name).read_bytes() for name in FUZZY_FIGURES}
-    except OSError:
-        rendered = {name: png(draw()) for name, draw in FUZZY_FIGURES.items()}
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        for name, data in rendered.items():
-            write_png(data, folder / name)
-    except OSError:
-        pass
+    if folder is not None:
+        try:
+            return {name: (folder / name).read_bytes() for name in FUZZY_FIGURES}
+        except OSError:  # not drawn yet
+            pass
+    rendered = {name: png(draw()) for name, draw in FUZZY_FIGURES.items()}
+    if folder is not None:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            for name, data in rendered.items():
+                write_png(data, folder / name)
+        except (OSError, RunWriteError):
+            pass
     return rendered
 
 

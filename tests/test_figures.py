@@ -4,6 +4,7 @@ import matplotlib
 import pytest
 
 from fpid import figures
+from fpid.files import RunWriteError
 
 
 def test_fuzzy_layer_figures_are_drawn_once_and_read_back(tmp_path, monkeypatch):
@@ -29,3 +30,24 @@ def test_an_unwritable_cache_only_costs_the_drawing(tmp_path, monkeypatch):
     rendered = figures.fuzzy_layer_png()
     assert set(rendered) == {"membership.png", "surfaces.png"}
     assert all(data.startswith(b"\x89PNG") for data in rendered.values())
+
+
+def test_a_cache_that_refuses_writes_only_costs_the_drawing(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+
+    def refuse(data, path):
+        raise RunWriteError(f"{path}: cannot write (Read-only file system)")
+
+    monkeypatch.setattr(figures, "write_png", refuse)
+    assert set(figures.fuzzy_layer_png()) == {"membership.png", "surfaces.png"}
+
+
+def test_no_home_directory_means_no_cache(monkeypatch):
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+
+    def homeless():
+        raise RuntimeError("Could not determine home directory.")
+
+    monkeypatch.setattr(figures.Path, "home", homeless)
+    assert figures.figure_cache() is None
+    assert set(figures.fuzzy_layer_png()) == {"membership.png", "surfaces.png"}
