@@ -56,8 +56,11 @@ def end_without_teardown() -> None:
         executor.shutdown(wait=True, kill_workers=True)
     atexit._run_exitfuncs()  # joblib's and multiprocessing's clean-ups, flushed logs
     logging.shutdown()
-    sys.stdout.flush()
-    sys.stderr.flush()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe (`| head`) or stream: nothing more to show
+            pass
     os._exit(0)
 
 
