@@ -121,10 +121,10 @@ def wall(command: list[str]) -> float:
     return time.perf_counter() - start
 
 
-def runs(count: int, jobs: int, rate: float) -> None:
+def runs(count: int, jobs: int, rate: float, problem: Problem) -> None:
     """A warm paper run (figures and traces on), count times, and a jobs-seed sweep as the README recommends.
 
-    rate: the 2-worker particle-steps per second, which prices the sweep's pure compute.
+    rate: the 2-worker particle-steps per second, which prices the sweep's pure compute of the paper problem.
     """
     import tempfile
 
@@ -137,8 +137,8 @@ def runs(count: int, jobs: int, rate: float) -> None:
             took = wall(["-m", "fpid.run", "-m", "+experiment=paper", f"seed=range(0,{jobs})", "figures=false",
                          "traces=false", "progress=false", "workers=1", "hydra/launcher=joblib",
                          "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={folder}/sweep"])
-            settings = compose("paper").optimizer
-            compute = jobs * settings.budget * Problem(compose("paper")).settings.sim.samples / rate
+            settings = problem.settings
+            compute = jobs * settings.optimizer.budget * settings.sim.samples / rate
             print(f"{jobs}-job seed sweep (joblib, 2 jobs at a time, workers=1): {took:.1f} s wall, "
                   f"{took / compute:.2f}x its pure compute ({compute:.1f} s at {rate:.3g} particle-steps/s)")
 
@@ -157,7 +157,7 @@ def main(argv=None) -> None:
     scenarios(X, args.repeats)
     rate = pool(problem, X, args.repeats)
     if args.warm_runs:
-        runs(args.warm_runs, args.sweep_jobs, rate)
+        runs(args.warm_runs, args.sweep_jobs, rate, problem)
 
 
 if __name__ == "__main__":
