@@ -20,14 +20,15 @@ from analysis.common import (
 )
 from analysis.runs import status_of
 from fpid import store
-from fpid.store import RunFileError
-from fpid.figures import UNITS, save
-from fpid.problem import METRIC_COLUMNS, METRIC_NAMES
-from fpid.config import Settings
-from fpid.report import PAPER, paper_condition
+from fpid.names import METRIC_COLUMNS, METRIC_NAMES
+from fpid.paper import PAPER
+from fpid.settings.settings import Settings
+from fpid.store.figures import UNITS, save
+from fpid.store.files import RunFileError
+from fpid.store.report import paper_condition
 
 DEFAULT = "(not set)"  # the label of a swept key a run did not override
-IGNORED_KEYS = ("seed", "resume", "overwrite", "workers", "progress", "debug", "figures", "traces")  # never change a result
+IGNORED_KEYS = ("seed", "resume", "overwrite", "workers", "progress", "debug", "figures", "traces")  # change no result
 
 
 def collect(sweep_dir) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
@@ -90,7 +91,7 @@ def condition_labels(frame: pd.DataFrame, swept: list[str]) -> pd.Series:
 
 
 def strip_figure(long: pd.DataFrame, swept: list[str]):
-    """Each metric per controller and condition across runs (points; x: not stable) with the mean (bar); never pooled."""
+    """Each metric per controller and condition across runs (points; x: not stable), the mean (bar); never pooled."""
     metrics = list(METRIC_COLUMNS)
     long = long.assign(condition=condition_labels(long, swept))
     verdicts = long[long.metric == "stable"]

@@ -10,12 +10,13 @@ import pandas as pd
 
 from analysis.common import markdown_table, report_errors, write_text
 from fpid import store
-from fpid.config import Settings
-from fpid.evaluate import Evaluator
-from fpid.hydra_compose import compose
-from fpid.problem import METRIC_COLUMNS, Problem
-from fpid.report import PAPER
-from fpid.tuning import tune
+from fpid.names import KU, METRIC_COLUMNS
+from fpid.paper import PAPER
+from fpid.problem.problem import Problem
+from fpid.settings.compose import compose
+from fpid.settings.settings import Settings
+from fpid.tuning.loop import tune
+from fpid.tuning.pool import WorkerPool
 
 TARGET = PAPER["fuzzy_pid"]
 RELATIVE = ("ITAE", "Ts", "OS", "Eu")  # residual (ours - paper) / paper
@@ -130,11 +131,11 @@ def tune_finalists(base: Settings, picks: pd.DataFrame, seed: int, workers: int)
     for number, (_, pick) in enumerate(picks.iterrows()):
         values = pick[list(CHOICES)].to_numpy(dtype=float)
         problem = Problem(replace(candidate_settings(base, values, bool(pick.derivative_kick)), seed=seed))
-        with Evaluator(problem, workers) as evaluator:
-            result = tune(None, problem=problem, evaluator=evaluator)
+        with WorkerPool(problem, workers) as pool:
+            result = tune(problem, evaluator=pool)
         tuned = problem.evaluate(result.best_theta).iloc[0]
         row = {**pick.to_dict(), **{f"tuned_{name}": float(tuned[name]) for name in (*METRIC_COLUMNS, "J")},
-               "tuned_feasible": bool(tuned.feasible), "tuned_ku": float(result.best_theta[5]),
+               "tuned_feasible": bool(tuned.feasible), "tuned_ku": float(result.best_theta[KU]),
                **tuned_residuals(tuned)}
         row["tuned_objective"] = float(sum(row[f"tuned_r_{name}"] ** 2 for name in ("ITAE", "Ts", "OS", "feasible")))
         row["total_objective"] = row["objective"] + row["tuned_objective"]

@@ -6,8 +6,8 @@ from pathlib import Path
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
-from fpid.config import split_override
-from fpid.store import RunFileError, atomic_path
+from fpid.settings.renamed import split_override
+from fpid.store.files import RunFileError, atomic_path
 
 
 def find_runs(sweep_dir) -> list[Path]:

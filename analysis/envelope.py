@@ -7,11 +7,11 @@ import numpy as np
 import pandas as pd
 
 from analysis.common import markdown_table, variant
-from fpid.config import PARAMETER_NAMES
-from fpid.evaluate import Evaluator
-from fpid.figures import LABELS
-from fpid.problem import Problem
-from fpid.robust import NOMINAL, nominal_config
+from fpid.names import EU, ITAE, NOMINAL, OS, PARAMETER_NAMES, SR, STABLE, TS
+from fpid.problem.problem import Problem
+from fpid.settings.compose import nominal_config
+from fpid.store.figures import LABELS
+from fpid.tuning.pool import WorkerPool
 
 DEVIATIONS = (-0.3, -0.15, 0.0, 0.15, 0.3)
 STEPS = (0.5, 1.0, 2.0, 5.0, 10.0)
@@ -27,20 +27,21 @@ def cells(deviations=DEVIATIONS, steps=STEPS) -> list[dict]:
 def envelope_table(cfg, params: pd.DataFrame, deviations=DEVIATIONS, steps=STEPS, workers: int = 2) -> pd.DataFrame:
     """One row per controller and cell: metrics, stable, feasible (against the baseline in that cell), ITAE ratio."""
     grid = cells(deviations, steps)
-    problem = Problem(variant(nominal_config(cfg), {"fitness.scenarios": grid, "sim.staircase": [], "workers": workers}))
+    changes = {"fitness.scenarios": grid, "sim.staircase": [], "workers": workers}
+    problem = Problem(variant(nominal_config(cfg), changes))
     X = params[list(PARAMETER_NAMES)].to_numpy(dtype=float)
-    with Evaluator(problem, workers) as evaluator:
-        raw = evaluator(X)
+    with WorkerPool(problem, workers) as pool:
+        raw = pool(X)
     rows = []
     for index, condition in enumerate(problem.scenario_index):
         base = problem.condition_baselines[condition]
         _, violation, diverged = problem.condition_scores(raw, condition)
         for row, controller in enumerate(params.controller):
             metrics = raw[row, condition]
-            rows.append({"controller": controller, **grid[index], "ITAE": metrics[0], "Ts": metrics[1],
-                         "OS": metrics[2], "Eu": metrics[3], "Sr": metrics[4], "stable": bool(metrics[7]),
+            rows.append({"controller": controller, **grid[index], "ITAE": metrics[ITAE], "Ts": metrics[TS],
+                         "OS": metrics[OS], "Eu": metrics[EU], "Sr": metrics[SR], "stable": bool(metrics[STABLE]),
                          "feasible": bool(violation[row] == 0.0 and not diverged[row]),
-                         "ITAE_ratio": metrics[0] / base[0]})
+                         "ITAE_ratio": metrics[ITAE] / base[ITAE]})
     return pd.DataFrame(rows)
 
 
@@ -64,7 +65,7 @@ def envelope_summary(table: pd.DataFrame, nominal: pd.Series) -> pd.DataFrame:
 
 
 def envelope_figure(table: pd.DataFrame):
-    """Per controller, over gain deviation x step: the share of denominator cells feasible and stable, worst ITAE ratio."""
+    """Per controller, over gain deviation x step: the share of denominator cells feasible and stable, worst ITAE."""
     from matplotlib.colors import LogNorm
 
     controllers = list(dict.fromkeys(table.controller))
@@ -98,9 +99,10 @@ def envelope_section(summary: pd.DataFrame, deviations, steps) -> str:
     """Markdown: the envelope table, the price of robustness when the run has a nominally tuned twin."""
     spread = ", ".join(f"{value * 100:+g}" for value in deviations)
     lines = ["## The whole envelope", "",
-             f"Every cell of gain x den_s3 x den_s2 deviations ({spread} %) x steps ({', '.join(f'{s:g}' for s in steps)}"
-             " m), the controllers not re-tuned. Feasible: energy and saturation within the constraints against the "
-             "baseline fuzzy PID in the same cell, and stable (settled by the end, not oscillating over the last "
+             f"Every cell of gain x den_s3 x den_s2 deviations ({spread} %) x steps "
+             f"({', '.join(f'{s:g}' for s in steps)} m), the controllers not re-tuned. Feasible: energy and "
+             "saturation within the constraints against the baseline fuzzy PID in the same cell, and stable "
+             "(settled by the end, not oscillating over the last "
              "fifth).", "", markdown_table(summary), ""]
     rows = summary.set_index("controller")
     if NOMINAL in rows.index:

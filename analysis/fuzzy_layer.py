@@ -4,8 +4,9 @@ import numpy as np
 import pandas as pd
 
 from analysis.common import variant
-from fpid.problem import Problem
-from fpid.tuning import tune
+from fpid.names import KD0, KI0, KP0
+from fpid.problem.problem import Problem
+from fpid.tuning.loop import tune
 
 EFFORT_TERMS = ("base P", "base I", "base D", "fuzzy P", "fuzzy I", "fuzzy D")
 
@@ -29,9 +30,9 @@ def effort_split(problem: Problem, theta) -> pd.DataFrame:
     dt = problem.settings.sim.dt
     integral = replay_integral(trace, dt, problem.settings.controller.u_max)
     e, ec = trace.e.to_numpy(), trace.ec.to_numpy()
-    terms = [theta[0] * e, theta[1] * integral, theta[2] * ec,
-             (trace.kp.to_numpy() - theta[0]) * e, (trace.ki.to_numpy() - theta[1]) * integral,
-             (trace.kd.to_numpy() - theta[2]) * ec]
+    terms = [theta[KP0] * e, theta[KI0] * integral, theta[KD0] * ec,
+             (trace.kp.to_numpy() - theta[KP0]) * e, (trace.ki.to_numpy() - theta[KI0]) * integral,
+             (trace.kd.to_numpy() - theta[KD0]) * ec]
     effort = np.array([np.sum(np.abs(term[:-1])) * dt for term in terms])
     return pd.DataFrame({"term": EFFORT_TERMS, "effort": effort, "share": effort / effort.sum()})
 
@@ -46,5 +47,5 @@ def tuned_plain_pid(cfg) -> tuple[np.ndarray, pd.Series]:
     """PSO-tuned plain PID (Kp0, Ki0, Kd0; same swarm, iterations, seed and constraints): theta, metrics."""
     plain = plain_pid_config(cfg)
     problem = Problem(plain)
-    result = tune(plain, problem=problem)
+    result = tune(problem)
     return result.best_theta, problem.evaluate(result.best_theta).iloc[0]

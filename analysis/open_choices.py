@@ -8,9 +8,10 @@ import pandas as pd
 
 from analysis.common import markdown_table, report_errors, write_text
 from fpid import store
-from fpid.hydra_compose import compose
-from fpid.problem import Problem
-from fpid.tuning import tune
+from fpid.names import KP0, KU
+from fpid.problem.problem import Problem
+from fpid.settings.compose import compose
+from fpid.tuning.loop import tune
 
 CHOICES = {  # choice -> alternatives to the paper experiment's value (conf/experiment/paper.yaml)
     "fitness.saturation_tolerance": ["0.002", "null"],
@@ -47,13 +48,13 @@ def evaluate_choice(choice: str, value: str, seed: int) -> dict:
     """Baseline and tuned metrics under one alternative, as one row."""
     cfg = compose("paper", overrides_for(compose("paper"), choice, value) + [f"seed={seed}", "workers=1"])
     problem = Problem(cfg)
-    result = tune(cfg, problem=problem)
+    result = tune(problem)
     base = problem.baseline_metrics
     tuned = problem.evaluate(result.best_theta).iloc[0]
     return {"choice": choice, "value": value, "base OS": base["OS"], "base Eu": base["Eu"], "base Sr": base["Sr"],
             "ITAE ratio": tuned.ITAE / base["ITAE"], "Ts ratio": tuned.Ts / base["Ts"],
             "OS ratio": tuned.OS / base["OS"], "Eu ratio": tuned.Eu / base["Eu"], "Sr change": tuned.Sr - base["Sr"],
-            "tuned kp0": result.best_theta[0], "tuned ku": result.best_theta[5], "J": result.best_J,
+            "tuned kp0": result.best_theta[KP0], "tuned ku": result.best_theta[KU], "J": result.best_J,
             "feasible": bool(tuned.feasible), "feasible under": constraints_label(cfg)}
 
 

@@ -9,8 +9,8 @@ import pandas as pd
 
 from analysis.common import find_runs, markdown_table, report_errors, run_config, write_text
 from fpid import store
-from fpid.config import PARAMETER_NAMES
-from fpid.figures import save
+from fpid.names import PARAMETER_NAMES
+from fpid.store.figures import save
 
 TARGETS = (1e-2, 1e-3)  # relative gaps to J*: a run reaches J* (1 + gap)
 

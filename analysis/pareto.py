@@ -1,4 +1,4 @@
-"""python -m analysis.pareto RUN_DIR [--pick METRIC=VALUE] | SWEEP_DIR: choose from a front, or compare seeds' fronts."""
+"""python -m analysis.pareto RUN_DIR [--pick METRIC=VALUE] | SWEEP_DIR: pick from a front, or compare seeds' fronts."""
 
 import argparse
 import sys
@@ -12,10 +12,9 @@ from omegaconf import OmegaConf
 
 from analysis.common import markdown_table, report_errors, run_config, write_text
 from fpid import store
-from fpid.config import PARAMETER_NAMES
-from fpid.figures import UNITS, save
-from fpid.pareto import nondominated
-from fpid.problem import METRIC_NAMES
+from fpid.names import METRIC_NAMES, PARAMETER_NAMES
+from fpid.problem.pareto import nondominated
+from fpid.store.figures import UNITS, save
 
 PICKED = "picked"  # RUN_DIR/picked/experiment/picked.yaml: an experiment fpid.run accepts
 RUN_SECTIONS = ("plant", "controller", "sim", "fitness", "bounds")  # what a picked design carries from its run
@@ -81,7 +80,8 @@ def compare_seeds(sweep_dir: Path) -> pd.DataFrame:
         baseline = store.read_table(sweep_dir / name / "metrics.parquet").set_index("controller").loc["fuzzy_pid"]
         rows.append({"run": name, "seed": int(cfg.seed), "points": len(front),
                      "hypervolume": float(history.hypervolume.iloc[-1]),
-                     "Eu low / baseline": front.Eu.min() / baseline.Eu, "Eu high / baseline": front.Eu.max() / baseline.Eu,
+                     "Eu low / baseline": front.Eu.min() / baseline.Eu,
+                     "Eu high / baseline": front.Eu.max() / baseline.Eu,
                      "ITAE low": front.ITAE.min()})
         finals.append(front[objectives].to_numpy())
     union = np.vstack(finals)

@@ -17,14 +17,22 @@ from analysis.common import (
     variant,
     write_text,
 )
-from analysis.envelope import DEVIATIONS, STEPS, envelope_figure, envelope_section, envelope_summary, envelope_table, nominal_j
+from analysis.envelope import (
+    DEVIATIONS,
+    STEPS,
+    envelope_figure,
+    envelope_section,
+    envelope_summary,
+    envelope_table,
+    nominal_j,
+)
 from analysis.fuzzy_layer import effort_split, tuned_plain_pid
 from fpid import store
-from fpid.config import PARAMETER_NAMES
-from fpid.figures import LABELS, save
-from fpid.plant import deviation_names
-from fpid.problem import METRIC_COLUMNS, METRIC_NAMES, Problem
-from fpid.robust import nominal_config
+from fpid.model.plant import deviation_names
+from fpid.names import KD0, KI0, KP0, KU, METRIC_COLUMNS, METRIC_NAMES, PARAMETER_NAMES
+from fpid.problem.problem import Problem
+from fpid.settings.compose import nominal_config
+from fpid.store.figures import LABELS, save
 
 COLUMNS = ["scenario", "controller", "step", "parameter", "deviation", *METRIC_NAMES, "stable", "J", "feasible"]
 
@@ -144,11 +152,11 @@ def fuzzy_section(cfg, params: pd.DataFrame) -> str:
     base = rows.loc["fuzzy_pid"].to_numpy(dtype=float)
     lines = ["## Does the fuzzy layer earn its place?", ""]
     ku_max = problem.bounds[5, 1]
-    if tuned[5] <= 1e-3 * max(ku_max, 1e-12):
-        lines += [f"**The tuned Ku is {tuned[5]:.3g}: the swarm switched the fuzzy layer off. The tuned "
+    if tuned[KU] <= 1e-3 * max(ku_max, 1e-12):
+        lines += [f"**The tuned Ku is {tuned[KU]:.3g}: the swarm switched the fuzzy layer off. The tuned "
                   "controller is a plain PID with retuned gains.**", ""]
     else:
-        lines += [f"The tuned Ku is {tuned[5]:.3g} (bounds 0..{ku_max:g}).", ""]
+        lines += [f"The tuned Ku is {tuned[KU]:.3g} (bounds 0..{ku_max:g}).", ""]
     split = effort_split(problem, tuned).rename(columns={"effort": "tuned effort", "share": "tuned share"})
     base_split = effort_split(problem, base)
     split["baseline effort"] = base_split.effort
@@ -165,7 +173,8 @@ def fuzzy_section(cfg, params: pd.DataFrame) -> str:
     ])
     gain = (plain.J - fuzzy.J) / plain.J
     lines += ["Same swarm size, iterations, seed and constraints:", "", markdown_table(compare), "",
-              f"Tuned plain PID: Kp0 = {plain_theta[0]:.4g}, Ki0 = {plain_theta[1]:.4g}, Kd0 = {plain_theta[2]:.4g}. "
+              f"Tuned plain PID: Kp0 = {plain_theta[KP0]:.4g}, Ki0 = {plain_theta[KI0]:.4g}, "
+              f"Kd0 = {plain_theta[KD0]:.4g}. "
               f"The fuzzy PID's J is {abs(gain) * 100:.1f} % {'below' if gain > 0 else 'above'} the plain PID's.", ""]
     return "\n".join(lines)
 

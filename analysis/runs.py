@@ -9,7 +9,7 @@ import yaml
 
 from analysis.common import report_errors
 from fpid import store
-from fpid.problem import METRIC_NAMES
+from fpid.names import METRIC_NAMES
 
 SHOWN = ["path", "experiment", "seed", "optimizer", "status", "start", "wall_s", "pso_fuzzy_pid.ITAE",
          "pso_fuzzy_pid.Ts", "pso_fuzzy_pid.J"]

@@ -26,6 +26,7 @@ hydra:
     dir: runs/multirun/${experiment_name}/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}
   job:
+    name: run  # the app's name (hence run.log), wherever its module lives
     chdir: false
   help:
     app_name: fpid
@@ -58,4 +59,4 @@ hydra:
     _target_: hydra_plugins.fpid_sweeper.fpid_sweeper.FpidSweeper
   callbacks:
     validate_sweep:  # every job of a sweep is validated before the first one runs
-      _target_: fpid.sweep_check.ValidateSweep
+      _target_: fpid.app.sweep_check.ValidateSweep

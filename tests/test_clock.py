@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import fpid
-from fpid import metrics
-from fpid.report import PAPER
+from fpid.model import metrics
+from fpid.paper import PAPER
 
 OFF = [0.0, 0.0, 0.0, 3.0, 0.45, 0.0]  # no control at all: z stays 0 and e equals the command
 
@@ -68,7 +68,7 @@ def test_traces_carry_the_simulation_clock():
 
 def test_the_default_config_steps_at_zero():
     p = problem()
-    assert p.settings.sim.step_time == 0.0 and p.reference[0] == 1.0
+    assert p.settings.sim.step_time == 0.0 and p.stacked.references[0, 0] == 1.0
 
 
 def test_a_step_after_the_end_is_refused():
@@ -89,4 +89,4 @@ def test_the_paper_experiments_baseline_row_is_the_papers(problem):
 def test_the_final_depth_is_the_latest_stage_not_the_last_written():
     with pytest.raises(ValueError, match="final depth"):
         problem("sim.staircase=[[5,0],[0,1]]")
-    assert problem("sim.staircase=[[5,2],[0,0]]").reference[-1] == 2.0
+    assert problem("sim.staircase=[[5,2],[0,0]]").stacked.references[0, -1] == 2.0

@@ -18,15 +18,16 @@ from hypothesis.extra.numpy import arrays
 
 import fpid
 from fpid import store
-from fpid.evaluate import Evaluator, WorkerError
-from fpid.problem import Problem
+from fpid.problem.problem import Problem
+from fpid.tuning.pool import WorkerError, WorkerPool
 
 ROOT = Path(__file__).resolve().parents[1]
 BAD = [
     ("sim.dt=-1", "sim.dt"), ("sim.dt=nan", "sim.dt"), ("sim.dt=abc", "sim.dt"),
     ("sim.duration=0", "sim.duration"), ("sim.duration=0.0001", "sim.duration"),
     ("sim.step=0", "sim.step"), ("sim.step=inf", "sim.step"),
-    ("optimizer.swarm_size=0", "optimizer.swarm_size"), ("optimizer.budget=0", "optimizer.budget"), ("workers=0", "workers"),
+    ("optimizer.swarm_size=0", "optimizer.swarm_size"), ("optimizer.budget=0", "optimizer.budget"),
+    ("workers=0", "workers"),
     ("controller.u_max=0", "controller.u_max"), ("controller.u_max=-5", "controller.u_max"),
     ("bounds.kp0=[600,50]", "bounds.kp0"), ("bounds.ke=[0,inf]", "bounds.ke"),
     ("bounds.ku=[nan,1]", "bounds.ku"),
@@ -129,7 +130,7 @@ def test_resume_refuses_other_settings(tmp_path):
 
 def test_a_killed_worker_is_replaced_and_results_are_unchanged(problem):
     X = np.random.default_rng(2).uniform(*problem.bounds.T, (16, 6))
-    with Evaluator(problem, 2) as evaluator:
+    with WorkerPool(problem, 2) as evaluator:
         victim = next(iter(evaluator._pool._processes.values()))
         os.kill(victim.pid, signal.SIGKILL)
         victim.join(timeout=10)
@@ -153,7 +154,7 @@ def test_a_worker_dying_twice_is_a_clear_error_not_a_hang(paper_cfg):
     Problem.__init__(fragile, paper_cfg)
     X = np.tile(fragile.baseline, (6, 1))
     X[3, 0] = -777.0
-    evaluator = Evaluator(fragile, 2)
+    evaluator = WorkerPool(fragile, 2)
     with pytest.raises(WorkerError, match=r"chunk \d of 2"), pytest.warns(RuntimeWarning, match="replaced"):
         evaluator(X)
     evaluator.close()
@@ -238,7 +239,7 @@ def test_a_command_change_too_late_to_settle_is_refused(override):
 
 
 def test_the_console_table_never_prints_nan():
-    from fpid.report import comparison_table
+    from fpid.store.report import comparison_table
 
     metrics = pd.DataFrame({"controller": ["pid", "fuzzy_pid", "pso_fuzzy_pid"], "ITAE": [1.0, 1.0, 0.5],
                             "Ts": [2.0, 2.0, 1.0], "OS": [0.0, 0.0, 0.0], "Eu": [1.0, 1.0, 1.0],
@@ -249,9 +250,9 @@ def test_the_console_table_never_prints_nan():
 
 def test_workers_exit_when_their_parent_is_killed(tmp_path):
     script = ("import fpid, sys, time\n"
-              "from fpid.evaluate import Evaluator\n"
+              "from fpid.tuning.pool import WorkerPool\n"
               "problem = fpid.Problem(fpid.compose('paper', ['sim.duration=2']))\n"
-              "evaluator = Evaluator(problem, 2)\n"
+              "evaluator = WorkerPool(problem, 2)\n"
               "print(' '.join(str(pid) for pid in evaluator._pool._processes), flush=True)\n"
               "time.sleep(120)\n")
     parent = subprocess.Popen([sys.executable, "-c", script], cwd=ROOT, stdout=subprocess.PIPE, text=True)
@@ -304,7 +305,7 @@ def test_a_used_run_folder_is_refused_unless_resume_or_overwrite(tmp_path):
 
 
 def test_a_refused_resume_names_the_setting_that_differs(tmp_path):
-    from fpid.tuning import tune
+    tune = fpid.tune
 
     cfg = fpid.compose("paper", ["optimizer.budget=12", "optimizer.swarm_size=4"])
     tune(cfg, checkpoint=tmp_path)

@@ -3,8 +3,8 @@
 import matplotlib
 import pytest
 
-from fpid import figures
-from fpid.files import RunWriteError
+from fpid.store import figures
+from fpid.store.files import RunWriteError
 
 
 def test_fuzzy_layer_figures_are_drawn_once_and_read_back(tmp_path, monkeypatch):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import skfuzzy
 
-from fpid.fuzzy import RULES, TERMS, infer, membership, parse_rule_table
+from fpid.model.fuzzy import RULES, TERMS, infer, membership, parse_rule_table
 
 PAPER = Path(__file__).resolve().parents[2] / "shared" / "paper" / "000_547cdc08aa33f24f.txt"
 TABLE_II = Path(__file__).resolve().parent / "data" / "paper_table_ii.tex"  # verbatim copy of the paper's Table II

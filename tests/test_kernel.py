@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from fpid import metrics
-from fpid.fuzzy import RULES, membership
+from fpid.model import metrics
+from fpid.model.fuzzy import RULES, membership
 
 UNIVERSE = np.linspace(-3, 3, 6001)
 SETS = membership(UNIVERSE).T  # (7, grid)
@@ -31,14 +31,15 @@ def reference_loop(problem, theta):
     x = np.zeros(problem.plant.A.shape[0])
     integral, rate = 0.0, 0.0
     previous, command = -problem.noise[0], 0.0  # at rest before t = 0
+    reference, disturbance = problem.stacked.references[0], problem.stacked.disturbances[0]
     rows = []
     for k in range(s.sim.samples):
         z = problem.plant.C @ x
-        true_error = problem.reference[k] - z
+        true_error = reference[k] - z
         error = true_error - problem.noise[k]
         if not c.derivative_kick:  # a command step bypasses de/dt
-            previous += problem.reference[k] - command
-        command = problem.reference[k]
+            previous += reference[k] - command
+        command = reference[k]
         rate = (tf * rate + error - previous) / (tf + dt)
         previous = error
         dkp, dki, dkd = grid_mamdani(ke * error, kec * rate)
@@ -49,8 +50,8 @@ def reference_loop(problem, theta):
         u = float(np.clip(raw, -u_max, u_max))
         if not (abs(raw) >= u_max and error * raw > 0):
             integral += error * dt
-        rows.append((k * dt, problem.reference[k], z, true_error, rate, u, kp, ki, kd))
-        x = problem.plant.A @ x + problem.plant.B * (u + problem.disturbance[k])
+        rows.append((k * dt, reference[k], z, true_error, rate, u, kp, ki, kd))
+        x = problem.plant.A @ x + problem.plant.B * (u + disturbance[k])
     return np.array(rows)
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fpid import metrics
+from fpid.model import metrics
 
 
 def test_itae_of_constant_and_linear_error():

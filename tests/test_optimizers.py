@@ -11,7 +11,6 @@ import pytest
 
 import fpid
 from fpid import store
-from fpid.tuning import tune
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = ["pso", "de", "ga", "cmaes", "tpe", "random"]
@@ -31,7 +30,7 @@ class Stop(Exception):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_each_optimizer_spends_exactly_its_budget_and_reports_its_best(name):
-    result = tune(config(name))
+    result = fpid.tune(config(name))
     history = result.history
     assert len(history) == 50 and history.evaluation.tolist() == list(range(50))
     assert (history.optimizer == name).all()
@@ -45,30 +44,30 @@ def test_each_optimizer_spends_exactly_its_budget_and_reports_its_best(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_the_same_seed_gives_the_same_history(name):
-    first, second = tune(config(name, 24)), tune(config(name, 24))
+    first, second = fpid.tune(config(name, 24)), fpid.tune(config(name, 24))
     pd.testing.assert_frame_equal(first.history, second.history)
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_an_interrupted_run_resumes_bit_for_bit(tmp_path, name):
     cfg = config(name)
-    straight = tune(cfg)
+    straight = fpid.tune(cfg)
 
     def stop_after_three(evaluations, best):
         if evaluations >= 24:
             raise Stop
 
     with pytest.raises(Stop):
-        tune(cfg, checkpoint=tmp_path, on_batch=stop_after_three)
+        fpid.tune(cfg, checkpoint=tmp_path, on_batch=stop_after_three)
     saved = sum(len(batch) for batch in store.read_checkpoint(tmp_path))
     assert 24 <= saved < 50
-    resumed = tune(cfg, checkpoint=tmp_path, resume=True)
+    resumed = fpid.tune(cfg, checkpoint=tmp_path, resume=True)
     pd.testing.assert_frame_equal(resumed.history, straight.history)
     np.testing.assert_array_equal(resumed.best_theta, straight.best_theta)
 
 
 def test_feasibility_first_keeps_a_feasible_best():
-    result = tune(config("de", 50, "optimizer.constraints=feasibility_first"))
+    result = fpid.tune(config("de", 50, "optimizer.constraints=feasibility_first"))
     if result.history.feasible.any():
         best = result.history.loc[result.history.J == result.best_J].iloc[0]
         assert best.feasible
@@ -85,7 +84,8 @@ def test_an_old_pickle_checkpoint_is_refused(tmp_path):
         store.read_checkpoint(tmp_path)
 
 
-@pytest.mark.parametrize("old, new", [("pso.swarm_size=40", "optimizer.swarm_size"), ("pso.bounds.kp0=[1,2]", "bounds.kp0"),
+@pytest.mark.parametrize("old, new", [("pso.swarm_size=40", "optimizer.swarm_size"),
+                                      ("pso.bounds.kp0=[1,2]", "bounds.kp0"),
                                       ("pso.iterations=9", "optimizer.budget"), ("pso.selection=penalty",
                                                                                  "optimizer.constraints")])
 def test_an_old_key_names_the_new_one(old, new):

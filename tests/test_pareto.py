@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 import fpid
-from fpid import pareto
+from fpid.problem import pareto
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ["optimizer.budget=160", "optimizer.pop_size=16", "sim.duration=3", "progress=false", "traces=false"]

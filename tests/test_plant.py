@@ -4,7 +4,7 @@ import control
 import numpy as np
 import pytest
 
-from fpid.plant import check_transfer_function, deviate, discretise
+from fpid.model.plant import check_transfer_function, deviate, discretise
 
 NUM = [0.3559, 5.226, 35.2459]
 DEN = [1.0, 10.0997, 8.3879, 0.0, 0.0]

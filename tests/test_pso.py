@@ -5,7 +5,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fpid.pso import Swarm, better, neighbours, update
+from fpid.problem.fitness import better
+from fpid.tuning.pso import Swarm, neighbours, update
 
 
 def test_update_with_fixed_random_numbers_by_hand():
@@ -103,22 +104,6 @@ def test_feasibility_first_prefers_feasible_then_smaller_violation():
     assert better(fitness, violation, best_fitness, best_violation, "penalty").tolist() == [True, False, False, False]
 
 
-def test_state_restore_continues_identically():
-    bounds = np.tile([-5.0, 5.0], (4, 1))
-    straight = minimise(sphere, bounds, iterations=12, seed=9)
-    swarm = Swarm(bounds, 30, 12, np.random.default_rng(9))
-    for _ in range(5):
-        X = swarm.ask()
-        swarm.tell(sphere(X), np.zeros(30))
-    state = swarm.state()
-    resumed = Swarm(bounds, 30, 12, np.random.default_rng(12345))
-    resumed.restore(state)
-    for _ in range(8):
-        X = resumed.ask()
-        resumed.tell(sphere(X), np.zeros(30))
-    np.testing.assert_array_equal(resumed.best_position, straight.best_position)
-
-
 @pytest.mark.parametrize("topology, size, width", [("global", 6, 6), ("ring", 7, 3), ("von_neumann", 12, 5)])
 def test_neighbourhoods_hold_each_particle_and_are_symmetric(topology, size, width):
     members = neighbours(size, topology)
@@ -151,24 +136,27 @@ def test_a_stalled_swarm_restarts_all_but_its_best():
     assert np.all(swarm.velocity[[0, 2, 3]] == 0.0)
 
 
-def test_a_restored_swarm_with_restarts_continues_bit_for_bit():
+def test_a_replayed_swarm_with_restarts_continues_bit_for_bit():
+    """What a resume does: a swarm rebuilt from the seed and told the recorded values asks what the original asked."""
     def swarm():
         return Swarm(np.array([[-5.0, 5.0], [-5.0, 5.0]]), 6, 40, np.random.default_rng(2), restart_patience=3)
 
-    def step(one):
-        one.tell(np.round(np.sum(one.ask() ** 2, axis=1), 1), np.zeros(6))  # rounded: the swarm stalls often
+    def values(X):
+        return np.round(np.sum(X ** 2, axis=1), 1)  # rounded: the swarm stalls often
 
-    first = swarm()
-    split = 0
-    while first.stalled == 0 or split < 3:  # interrupt part-way to a restart
-        step(first)
-        split += 1
+    first, asked, told = swarm(), [], []
+    while first.stalled == 0 or len(asked) < 3:  # interrupt part-way to a restart
+        asked.append(first.ask())
+        told.append(values(asked[-1]))
+        first.tell(told[-1], np.zeros(6))
     straight = swarm()
-    for _ in range(split + 20):
-        step(straight)
+    for _ in range(len(asked) + 20):
+        straight.tell(values(straight.ask()), np.zeros(6))
     second = swarm()
-    second.restore(first.state())
+    for X, J in zip(asked, told):
+        np.testing.assert_array_equal(second.ask(), X)
+        second.tell(J, np.zeros(6))
     for _ in range(20):
-        step(second)
+        second.tell(values(second.ask()), np.zeros(6))
     np.testing.assert_array_equal(second.position, straight.position)
     np.testing.assert_array_equal(second.personal_best, straight.personal_best)

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 import fpid
-from fpid.config import Settings
+from fpid.settings.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -69,3 +69,26 @@ def test_each_documented_module_answers_help(module):
                             timeout=120)
     assert result.returncode == 0, result.stderr[-2000:]
     assert f"python -m {module}" in result.stdout
+
+
+def python_blocks(section: str) -> list[str]:
+    """The ```python blocks of one README section."""
+    text = (ROOT / "README.md").read_text()
+    body = text.split(f"\n## {section}\n", 1)[1].split("\n## ", 1)[0]
+    return re.findall(r"```python\n(.*?)```", body, flags=re.S)
+
+
+def test_the_from_python_section_runs_as_written(problem):
+    """Its blocks, in order, with X and theta given (the names the text leaves to the reader)."""
+    names = {"X": problem.baseline[None, :], "theta": problem.baseline}
+    blocks = python_blocks("From Python")
+    assert len(blocks) >= 2
+    for block in blocks:
+        exec(compile(block, "README.md", "exec"), names)
+    assert names["result"].best_J < names["prob"].evaluate(names["prob"].baseline).J.iloc[0]
+
+
+def test_the_store_is_reachable_after_a_plain_import_fpid():
+    result = subprocess.run([sys.executable, "-c", "import fpid; print(fpid.store.read_run.__module__)"],
+                            capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "fpid.store.tables"

@@ -7,10 +7,11 @@ import pandas as pd
 import pytest
 
 import fpid
-from fpid import metrics, signals
-from fpid.config import ControllerSettings
-from fpid.kernel import integrate
-from fpid.problem import aggregate
+from fpid.model import metrics
+from fpid.model.kernel import integrate
+from fpid.problem import conditions as signals
+from fpid.problem.fitness import aggregate
+from fpid.settings.sections import ControllerSettings
 
 SCENARIOS = [{"gain": -0.3, "den_s3": 0.3}, {"step": 2.0}, {"den_s2": -0.3, "step": 0.5, "disturbance": 20.0},
              {"gain": 0.0}]  # the last one is the run's own condition
@@ -147,7 +148,7 @@ def test_bad_robust_settings_name_their_key(override, message):
 def test_shaping_is_off_in_the_paper_experiment(paper_cfg):
     c = fpid.Problem(paper_cfg).settings.controller
     assert c.command_rate is None and c.prefilter is None and c.anti_windup == "conditional"
-    assert math.isclose(fpid.Problem(paper_cfg).commands[0].max(), 1.0)
+    assert math.isclose(fpid.Problem(paper_cfg).stacked.commands[0].max(), 1.0)
 
 
 def test_a_robust_run_tunes_both_and_robustness_compares_them_over_the_envelope(tmp_path):

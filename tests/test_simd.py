@@ -1,4 +1,4 @@
-"""The SIMD kernel against the readable reference `fpid.kernel.closed_loop`: every metric bit for bit."""
+"""The SIMD kernel against the readable reference `fpid.model.kernel.closed_loop`: every metric bit for bit."""
 
 import os
 import subprocess
@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 import fpid
-from fpid.fuzzy import build_slot_table, pack_corners, set_constants
-from fpid.kernel import TRACE_FIELDS, closed_loop
-from fpid.simd import BLOCKS, SIXTH, blocks, fast_metrics
+from fpid.model.fuzzy import build_slot_table, pack_corners, set_constants
+from fpid.model.kernel import closed_loop
+from fpid.model.simd import BLOCKS, SIXTH, blocks, fast_metrics
+from fpid.names import TRACE_FIELDS
 
 
 def reference_and_fast(problem, X) -> tuple[np.ndarray, np.ndarray]:
@@ -89,7 +90,7 @@ def test_another_plant_order_falls_back_to_the_reference():
 
 
 def test_built_in_set_constants_are_the_fuzzy_layers():
-    """The constants and simplifications fast_closed_loop builds in, against `fpid.fuzzy.set_constants`."""
+    """The constants and simplifications fast_closed_loop builds in, against `fpid.model.fuzzy.set_constants`."""
     constants = set_constants()
     ends = {0: (1.0, 0.5, -2.5, 1.0, SIXTH), 6: (1.0, 0.5, 2.5, -1.0, -SIXTH)}
     for k in range(7):
@@ -104,13 +105,11 @@ def test_any_rule_table_is_bit_identical(problem, seed):
     """Random tables fire every set at every corner, next to sets of every kind, in both kernels."""
     rules = np.random.default_rng(seed).integers(0, 7, (3, 7, 7))
     X = random_particles(problem, 3 * BLOCKS[0] - 5, seed)
-    s, c = problem.settings, problem.settings.controller
-    common = (c.output_scales, s.sim.dt, c.u_max, c.derivative_filter, s.fitness.saturation_fraction,
-              s.fitness.settling_band, c.derivative_kick, False, c.tracking_time, problem.commands,
-              problem.references, problem.disturbances, problem.noise)
+    c = problem.stacked
+    plants, signals = (c.A, c.B, c.C), (c.commands, c.references, c.disturbances, problem.noise)
     fast, reference = np.zeros((X.shape[0], 1, 8)), np.zeros((X.shape[0], 1, 8))
-    fast_metrics(X, problem.A, problem.B, problem.C, pack_corners(rules), *common, metrics=fast)
-    closed_loop(X, problem.A, problem.B, problem.C, build_slot_table(rules), *common, reference,
+    fast_metrics(X, *plants, pack_corners(rules), *problem.kernel_settings, *signals, metrics=fast)
+    closed_loop(X, *plants, build_slot_table(rules), *problem.kernel_settings, *signals, reference,
                 np.zeros((0, 0, len(TRACE_FIELDS))))
     np.testing.assert_array_equal(fast, reference)
 
@@ -119,7 +118,7 @@ AVX2 = "+64bit,+avx,+avx2,+bmi,+bmi2,+cmov,+cx16,+f16c,+fma,+fxsr,+lzcnt,+mmx,+m
        "+sse4.1,+sse4.2,+ssse3,+xsave"
 AVX2_CHECK = """
 import numpy as np, fpid
-from fpid.bench import vector_path
+from fpid.app.bench import vector_path
 problem = fpid.Problem(fpid.compose("paper", ["controller.u_max=1e12"]))
 X = np.random.default_rng(3).uniform(*problem.bounds.T, (15, 6))  # one block of 16: one compilation
 X[::3, :3] *= 30.0  # some loops diverge

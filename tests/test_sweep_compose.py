@@ -7,9 +7,9 @@ from hydra.core.global_hydra import GlobalHydra
 from hydra.types import RunMode
 from omegaconf import OmegaConf
 
-from fpid.hydra_compose import CONFIG_DIR
-from fpid import sweep_compose
-from fpid.sweep_compose import CachingConfigLoader
+from fpid.app import sweep_compose
+from fpid.app.sweep_compose import CachingConfigLoader
+from fpid.settings.compose import CONFIG_DIR
 
 JOBS = [
     *[["+experiment=paper", f"seed={seed}", "fitness.weights.itae=2.0", "figures=false"] for seed in range(3)],

@@ -7,14 +7,14 @@ from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.types import HydraContext
 
-from fpid.sweep_compose import CachingConfigLoader, signature
+from fpid.app.sweep_compose import CachingConfigLoader, signature
 
 
 class FpidSweeper(BasicSweeper):
     """The basic sweeper; a seed sweep of 25 jobs composes its config once before launching, not 25 times.
 
     Jobs that choose the same config groups and override the same keys differ only in values, which
-    fpid.sweep_check.ValidateSweep checks for every job; one of them composed stands for all. The launcher
+    fpid.app.sweep_check.ValidateSweep checks for every job; one of them composed stands for all. The launcher
     gets a CachingConfigLoader, so each of its processes composes such jobs once too.
     """
 

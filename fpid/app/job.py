@@ -1,0 +1,175 @@
+"""One run's work: build the problem, tune, compare the controllers and write every run file."""
+
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from omegaconf import DictConfig
+
+from fpid.names import KU, NOMINAL, STABLE, TS
+from fpid.problem import pareto, robust
+from fpid.problem.problem import Problem
+from fpid.settings.compose import group_option, nominal_config
+from fpid.settings.options import MULTI_OBJECTIVE
+from fpid.store.checkpoint import checkpoint_size
+from fpid.store.drawing import FigureWorker
+from fpid.store.files import say
+from fpid.store.report import comparison_table, paper_condition
+from fpid.store.tables import write_table
+from fpid.store.traces import write_traces
+from fpid.tuning.loop import tune
+from fpid.tuning.pool import WorkerPool
+
+
+def controllers(problem: Problem, tuned: np.ndarray) -> dict[str, np.ndarray]:
+    """The three compared parameter vectors: PID (ku = 0), baseline fuzzy PID, PSO-tuned fuzzy PID."""
+    pid = problem.baseline.copy()
+    pid[KU] = 0.0
+    return {"pid": pid, "fuzzy_pid": problem.baseline.copy(), "pso_fuzzy_pid": np.asarray(tuned, dtype=float)}
+
+
+def progress_bar(total: int, name: str, enabled: bool):
+    """A tqdm bar over the optimizer's closed-loop evaluations (or None)."""
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=name, unit="eval", file=sys.stderr, dynamic_ncols=True)
+
+
+FRONT_STEPS = 5  # front points whose step responses are drawn
+
+
+def eq7_optimum(cfg: DictConfig, workers: int) -> pd.Series:
+    """The paper experiment's answer on the same problem: our PSO on eq. 7 (same seed), its metrics."""
+    from omegaconf import OmegaConf
+
+    single = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    single.optimizer = group_option("optimizer", "pso")
+    problem = Problem(single)
+    with WorkerPool(problem, workers) as pool:
+        theta = tune(problem, evaluator=pool).best_theta
+    return pd.concat([pd.Series(theta, index=list(problem.names)), problem.evaluate(theta).iloc[0]])
+
+
+def tune_nominal(cfg: DictConfig, workers: int) -> tuple[np.ndarray, Problem]:
+    """The best parameters of the same optimizer and seed on the nominal problem, and that problem."""
+    problem = Problem(nominal_config(cfg))
+    with WorkerPool(problem, workers) as pool:
+        return tune(problem, evaluator=pool).best_theta, problem
+
+
+def write_front(problem: Problem, result, directory: Path, draw: bool, eq7: pd.Series) -> None:
+    """A multi-objective run: hypervolume per batch into the history, pareto.parquet, the front's figures."""
+    objectives = problem.settings.optimizer.options.objectives
+    result.history["hypervolume"] = pareto.hypervolume_by_batch(result.history, problem, objectives)
+    front = pareto.front(result.history, problem, objectives)
+    write_table(front, directory / "pareto.parquet")
+    say(directory, f"Pareto front: {len(front)} feasible non-dominated points, hypervolume "
+        f"{result.history.hypervolume.iloc[-1]:.4f} (objectives / baseline, reference {pareto.REFERENCE})")
+    better = front[(front.ITAE < 0.99 * eq7.ITAE) & (front.Eu < 0.99 * eq7.Eu)]
+    best = (f" (best ITAE {better.ITAE.min():.4g} at Eu {better.loc[better.ITAE.idxmin(), 'Eu']:.5g})"
+            if len(better) else "")
+    say(directory, f"eq. 7 optimum (PSO, same seed): ITAE {eq7.ITAE:.4g}, Eu {eq7.Eu:.5g}; front points better in "
+        f"both by over 1 %: {len(better)}{best}")
+    if not draw or front.empty:
+        return
+    from fpid.store import figures
+
+    evaluated = result.history[pareto.feasible(result.history, problem)]
+    baseline = problem.baseline_metrics
+    figures.save(figures.pareto_figure(front, evaluated, baseline, eq7, objectives),
+                 directory / "figures" / "pareto.png")
+    picks = np.unique(np.linspace(0, len(front) - 1, FRONT_STEPS).round().astype(int))
+    traces = {f"{objectives[0]} {front[objectives[0]].iloc[i]:.3g}, {objectives[1]} {front[objectives[1]].iloc[i]:.4g}":
+              problem.simulate(front.loc[i, list(problem.names)].to_numpy(dtype=float)) for i in picks}
+    figures.save(figures.front_steps_figure(traces), directory / "figures" / "pareto_steps.png")
+
+
+def warn_about(problem: Problem, directory: Path) -> None:
+    """Lines on stderr for settings that run but mislead: more workers than cores, a baseline that never settles."""
+    workers, cores = problem.settings.workers, os.cpu_count() or 1
+    if workers > cores:
+        say(directory, f"fpid: warning: workers={workers} on a machine with {cores} cores: the extra workers only "
+            "share them (and each holds a copy of the problem)", sys.stderr)
+    base = problem.condition_baselines[0]  # the baseline's raw metrics in the run's own condition
+    if not base[STABLE]:
+        say(directory, f"fpid: warning: the baseline fuzzy PID is not stable within sim.duration = "
+            f"{problem.settings.sim.duration:g} s (Ts {base[TS]:.3g} s): every J is normalised "
+            "by an unsettled response; lengthen sim.duration", sys.stderr)
+
+
+def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
+    """Tune and compare the three controllers, write every run file into directory; metrics back."""
+    directory = Path(directory)
+    problem = Problem(cfg)
+    resume = bool(cfg.get("resume", False))
+    warn_about(problem, directory)
+    drawing = FigureWorker(directory) if cfg.get("figures", True) else None  # forks before the pool does
+    try:
+        return _tune_and_write(cfg, directory, problem, resume, drawing)
+    except BaseException:
+        if drawing is not None:
+            drawing.cancel()
+        raise
+
+
+def _tune_and_write(cfg: DictConfig, directory: Path, problem: Problem, resume: bool, drawing) -> pd.DataFrame:
+    """The body of run(): tune, compare, write every run file; the figures through `drawing`."""
+    optimizer = problem.settings.optimizer
+    size = checkpoint_size(directory) if resume else None
+    if size is not None:
+        say(directory, f"fpid: resuming {directory} after batch {size[0]} ({size[1]} of {optimizer.budget} "
+            "evaluations done)", sys.stderr)
+    bar = progress_bar(optimizer.budget, optimizer.name, bool(cfg.get("progress", True)))
+
+    def report(evaluations, best):
+        if bar is not None:
+            bar.n = evaluations
+            bar.set_postfix(best_J=f"{best.J:.4f}", feasible=bool(best.feasible))
+
+    workers = problem.settings.workers
+    with WorkerPool(problem, workers) as pool:
+        try:
+            result = tune(problem, evaluator=pool, checkpoint=directory, resume=resume, on_batch=report)
+        finally:
+            if bar is not None:
+                bar.close()
+    if optimizer.name in MULTI_OBJECTIVE:
+        write_front(problem, result, directory, bool(cfg.get("figures", True)), eq7_optimum(cfg, workers))
+    parameters = controllers(problem, result.best_theta)
+    if problem.scenario_index:
+        parameters[NOMINAL], nominal = tune_nominal(cfg, workers)
+    names = list(parameters)
+    X = np.vstack([parameters[name] for name in names])
+    raw = problem.raw_metrics(X)  # every condition of every controller, simulated once
+    metrics = problem.score(raw)
+    metrics.insert(0, "controller", names)
+    robust_text = None
+    if problem.scenario_index:
+        scenarios = robust.scenario_table(problem, names, raw)
+        write_table(scenarios, directory / "scenarios.parquet")
+        metrics["nominal_J"] = nominal.score(raw[:, :1]).J.to_numpy()  # condition 0 is the nominal problem's own
+        robust_text = robust.summary(scenarios, dict(zip(names, metrics.nominal_J)))
+    params = pd.DataFrame(X, columns=list(problem.names))
+    params.insert(0, "controller", names)
+    write_table(result.history, directory / "history.parquet")
+    write_table(result.timing, directory / "timing.parquet")
+    if cfg.get("traces", True) or drawing is not None:
+        traces = {name: problem.simulate(parameters[name]) for name in names}
+        if drawing is not None:  # the child draws while this process writes the other files
+            drawing.draw(traces, result.history, problem.settings.controller.u_max)
+        if cfg.get("traces", True):
+            write_traces(traces, directory / "traces.mcap")
+    write_table(params, directory / "params.parquet")
+    write_table(metrics, directory / "metrics.parquet")
+    if drawing is not None:
+        drawing.finish()
+    say(directory, comparison_table(metrics, params, paper_condition(problem.settings)))
+    if robust_text is not None:
+        say(directory, "robust tuning (J: the aggregate over fitness.scenarios; nominal J: the run's own condition "
+            "only)\n" + robust_text)
+    say(directory, f"run written to {directory}")
+    return metrics

@@ -1,0 +1,138 @@
+"""The Hydra app behind `python -m fpid.run`: validate, run one job, turn bad input or an interrupt into one line."""
+
+import atexit
+import logging
+import os
+import shutil
+import signal
+import sys
+import traceback
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
+from omegaconf import DictConfig
+
+from fpid.app import sweep_resume
+from fpid.app.folders import check_folder
+from fpid.settings.compose import CONFIG_DIR
+from fpid.settings.renamed import renamed_key
+from fpid.settings.settings import Settings
+from fpid.store.files import CHECKPOINT, RunFileError, say
+from fpid.store.provenance import RunLock, RunRecord
+from fpid.tuning.pool import WorkerError
+
+
+class Interrupted(Exception):
+    """SIGINT or SIGTERM arrived during a run."""
+
+
+def _raise_interrupt(signum, frame):
+    raise Interrupted(signal.Signals(signum).name)
+
+
+FRESH = (".hydra", "run.log", "run.json")  # what a run folder holds before any result
+
+
+def _discard_if_fresh(directory: Path, resume: bool) -> None:
+    """Remove a run dir this invocation just created when it failed before writing results."""
+    if resume or not directory.is_dir():
+        return
+    if all(entry.name in FRESH for entry in directory.iterdir()):
+        shutil.rmtree(directory, ignore_errors=True)
+
+
+def _end(record, status: str, directory: Path, keep: bool) -> None:
+    """Record how the run ended, then drop a folder that holds nothing worth keeping."""
+    if record is not None and directory.is_dir():
+        record.finish(status)
+    _discard_if_fresh(directory, keep)
+
+
+def end_without_teardown() -> None:
+    """Exit 0 once Hydra returned: exit handlers run; module teardown (0.3 s), idle joblib workers (0.5 s) skipped."""
+    loky = sys.modules.get("joblib.externals.loky.reusable_executor")
+    executor = getattr(loky, "_executor", None)
+    if executor is not None:  # the joblib launcher's workers have finished their jobs: stop them now
+        executor.shutdown(wait=True, kill_workers=True)
+    atexit._run_exitfuncs()  # joblib's and multiprocessing's clean-ups, flushed logs
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe (`| head`) or stream: nothing more to show
+            pass
+    os._exit(0)
+
+
+def interrupt_message(directory: Path, name: str, sweep_dir: Path | None = None) -> str:
+    """What an interrupt leaves: how to resume from the checkpoint, or that there is nothing to resume."""
+    checkpoint = directory / CHECKPOINT
+    if sweep_dir is not None:
+        return (f"sweep interrupted ({name}) in job {directory.name}; repeat the same multirun command with "
+                f"hydra.sweep.dir={sweep_dir} resume=true: complete jobs are skipped, this one resumes"
+                + (" from its checkpoint" if checkpoint.is_file() else ""))
+    if checkpoint.is_file():
+        return (f"interrupted ({name}); the last completed batch is in {checkpoint}.\nfpid: continue with the "
+                f"same overrides plus hydra.run.dir={directory} resume=true")
+    return f"interrupted ({name}) before the first batch completed: nothing to resume; start the run again"
+
+
+@hydra.main(version_base="1.3", config_path=str(CONFIG_DIR), config_name="config")
+def main(cfg: DictConfig) -> None:
+    """Entry point: validate, run, and turn bad input or an interrupt into one clear line."""
+    hydra_config = HydraConfig.get()
+    directory = Path(hydra_config.runtime.output_dir)
+    debug = bool(cfg.get("debug", False))
+    resume = bool(cfg.get("resume", False))
+    overrides = list(hydra_config.overrides.task)
+    sweep_dir = Path(hydra_config.sweep.dir) if hydra_config.mode == RunMode.MULTIRUN else None
+    previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    record = None
+    try:
+        Settings.parse(cfg)
+        if resume and sweep_dir is not None:
+            if sweep_resume.skip_if_complete(directory, sweep_dir, overrides):
+                print(f"fpid: {directory}: complete, skipped (resume)")
+                return
+            if not (directory / CHECKPOINT).is_file():  # a job the interrupted sweep never reached
+                cfg.resume = resume = False
+        with RunLock(directory):
+            record = RunRecord(directory, overrides)
+            from fpid.app.job import run  # numba, pandas, matplotlib's child: only where a job runs
+
+            run(cfg, directory)
+            record.finish("complete")
+    except (ValueError, RunFileError) as error:
+        if debug:
+            traceback.print_exc()
+        say(directory, f"fpid: error: {error}", sys.stderr)
+        _end(record, "failed", directory, resume)
+        sys.exit(2)
+    except WorkerError as error:
+        say(directory, f"fpid: error: {error}; resume with hydra.run.dir={directory} resume=true", sys.stderr)
+        _end(record, "failed", directory, resume=True)
+        sys.exit(1)
+    except (Interrupted, KeyboardInterrupt) as error:
+        say(directory, f"\nfpid: {interrupt_message(directory, str(error) or 'SIGINT', sweep_dir)}", sys.stderr)
+        _end(record, "interrupted", directory, resume or (directory / CHECKPOINT).is_file())
+        sys.exit(130)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def entry() -> None:
+    """`python -m fpid.run`: refuse moved keys and used folders before Hydra writes anything, then run and exit."""
+    moved = renamed_key(sys.argv[1:]) or check_folder(sys.argv[1:])
+    if moved:
+        print(f"fpid: error: {moved}", file=sys.stderr)
+        sys.exit(2)
+    try:
+        main()
+        end_without_teardown()
+    except KeyboardInterrupt:  # between a sweep's jobs, outside any run's own handler
+        print("\nfpid: interrupted between jobs; repeat the same command with resume=true (and the same "
+              "hydra.sweep.dir) to go on", file=sys.stderr)
+        sys.exit(130)

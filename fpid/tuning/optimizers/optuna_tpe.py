@@ -1,0 +1,70 @@
+"""Optuna's TPE through Study.ask/tell; an RDB storage lets several processes share one study."""
+
+import time
+
+import numpy as np
+
+from fpid.settings.digest import settings_digest
+from fpid.tuning.optimizers.base import library_seed
+
+
+def open_storage(url: str | None, attempts: int = 20):
+    """Optuna's RDB storage at url (None: in memory); processes that start together may race to create its tables."""
+    import optuna
+    from sqlalchemy.exc import SQLAlchemyError
+
+    if url is None:
+        return None
+    engine = {"connect_args": {"timeout": 60}} if url.startswith("sqlite") else {}
+    for attempt in range(attempts):
+        try:
+            return optuna.storages.RDBStorage(url, engine_kwargs=engine)
+        except SQLAlchemyError:  # a table or version row created by another process meanwhile
+            if attempt == attempts - 1:
+                raise
+            time.sleep(0.1 * (attempt + 1))
+
+
+def _violation(trial) -> tuple[float]:
+    """Optuna constraints_func: the violation stored on the trial (feasible when <= 0)."""
+    return (trial.user_attrs["violation"],)
+
+
+class TreeParzen:
+    """TPE, batch_size trials asked at a time; replayable unless the study lives in a shared storage."""
+
+    def __init__(self, problem, settings, generator):
+        import optuna
+
+        optuna.logging.set_verbosity(optuna.logging.WARNING)
+        o = settings.options
+        self.names = problem.names
+        self.batch = o.batch_size
+        self.constrained = settings.constraints == "feasibility_first"
+        self.replayable = o.storage is None
+        sampler = optuna.samplers.TPESampler(seed=library_seed(generator), n_startup_trials=o.startup_trials,
+                                             multivariate=o.multivariate, constant_liar=o.constant_liar,
+                                             constraints_func=_violation if self.constrained else None)
+        name = o.study_name or f"fpid-{settings_digest(problem.settings)[:16]}"
+        self.study = optuna.create_study(storage=open_storage(o.storage), study_name=name, sampler=sampler,
+                                         direction="minimize", load_if_exists=True)
+        self.distributions = {key: optuna.distributions.FloatDistribution(float(lo), float(hi))
+                              for key, (lo, hi) in zip(self.names, problem.bounds)}
+        if o.include_baseline and not self.study.trials:
+            lower, upper = problem.bounds.T
+            self.study.enqueue_trial(dict(zip(self.names, map(float, np.clip(problem.baseline, lower, upper)))))
+        self.trials = []
+
+    def ask(self) -> np.ndarray:
+        """batch_size new trials' parameters (n, 6)."""
+        self.trials = [self.study.ask(self.distributions) for _ in range(self.batch)]
+        return np.array([[trial.params[key] for key in self.names] for trial in self.trials], dtype=float)
+
+    def tell(self, scored) -> None:
+        """Complete the asked trials with J, or with the objective and the violation as a constraint."""
+        for trial, J, excess, value in zip(self.trials, scored["J"], scored["violation"], scored["objective"]):
+            if self.constrained:
+                trial.set_user_attr("violation", float(excess))
+                self.study.tell(trial, float(value))
+            else:
+                self.study.tell(trial, float(J))
