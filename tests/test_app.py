@@ -11,6 +11,8 @@ from mcap.reader import make_reader
 
 from fpid import store
 
+pytestmark = pytest.mark.e2e  # every test here starts the app or a sweep
+
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ["optimizer.budget=24", "optimizer.swarm_size=6", "progress=false"]
 

@@ -18,6 +18,7 @@ def test_residuals_are_relative_and_sr_has_a_free_band():
     assert within_targets(rows).tolist() == [True, False, False]
 
 
+@pytest.mark.e2e
 def test_same_seed_same_calibration(tmp_path):
     small = {"generations": 6, "population": 4, "bins": 1, "workers": 1}
     first = calibrate(tmp_path / "a", seed=3, **small)

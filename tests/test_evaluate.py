@@ -7,6 +7,7 @@ import fpid
 from fpid.tuning.pool import WorkerPool
 
 
+@pytest.mark.e2e
 def test_pool_is_bit_identical_to_one_process(problem):
     X = np.random.default_rng(11).uniform(*problem.bounds.T, (37, 6))
     single = problem.raw_metrics(X)
@@ -15,6 +16,7 @@ def test_pool_is_bit_identical_to_one_process(problem):
     np.testing.assert_array_equal(pooled, single)
 
 
+@pytest.mark.e2e
 def test_problem_evaluate_takes_any_evaluator(problem):
     """The pool is one evaluator; any callable X -> raw metrics is another."""
     X = np.random.default_rng(12).uniform(*problem.bounds.T, (9, 6))
@@ -38,6 +40,7 @@ def test_the_old_workers_argument_still_works_with_a_deprecation_warning(problem
     np.testing.assert_array_equal(old.to_numpy(), problem.evaluate(X).to_numpy())
 
 
+@pytest.mark.e2e
 def test_same_seed_same_tuned_parameters_for_one_and_two_workers():
     results = []
     for workers in (1, 2):

@@ -43,6 +43,7 @@ def app(*overrides, **options):
                             stderr=subprocess.PIPE, text=True, **options)
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize("override, key", BAD)
 def test_bad_value_through_the_cli(tmp_path, override, key):
     directory = tmp_path / "run"
@@ -61,12 +62,14 @@ def test_bad_value_through_the_api(override, key):
         Problem(fpid.compose("paper", [override]))
 
 
+@pytest.mark.e2e
 def test_debug_flag_shows_the_traceback(tmp_path):
     process = app("+experiment=paper", "sim.dt=-1", "debug=true", f"hydra.run.dir={tmp_path / 'run'}")
     _, stderr = process.communicate(timeout=120)
     assert process.returncode == 2 and "Traceback" in stderr and "fpid: error: sim.dt" in stderr
 
 
+@pytest.mark.e2e
 def test_resume_without_a_checkpoint_is_a_clear_error_and_keeps_the_dir(tmp_path):
     directory = tmp_path / "run"
     directory.mkdir()
@@ -88,6 +91,7 @@ def wait_for(path: Path, timeout: float = 60.0) -> None:
         time.sleep(0.02)
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_interrupt_then_resume_equals_an_uninterrupted_run(tmp_path, signum):
     directory = tmp_path / "interrupted"
@@ -117,6 +121,7 @@ def test_interrupt_then_resume_equals_an_uninterrupted_run(tmp_path, signum):
     assert pd.read_parquet(directory / "history.parquet").equals(pd.read_parquet(straight / "history.parquet"))
 
 
+@pytest.mark.e2e
 def test_resume_refuses_other_settings(tmp_path):
     directory = tmp_path / "run"
     process = app("+experiment=paper", "optimizer.budget=12", "optimizer.swarm_size=4", "progress=false",
@@ -128,6 +133,7 @@ def test_resume_refuses_other_settings(tmp_path):
     assert process.returncode == 2 and "other settings" in stderr
 
 
+@pytest.mark.e2e
 def test_a_killed_worker_is_replaced_and_results_are_unchanged(problem):
     X = np.random.default_rng(2).uniform(*problem.bounds.T, (16, 6))
     with WorkerPool(problem, 2) as evaluator:
@@ -148,6 +154,7 @@ class Fragile(Problem):
         return super().raw_metrics(X)
 
 
+@pytest.mark.e2e
 def test_a_worker_dying_twice_is_a_clear_error_not_a_hang(paper_cfg):
     fragile = Fragile.__new__(Fragile)
     fragile.parent = os.getpid()
@@ -169,6 +176,7 @@ def finished_run(tmp_path_factory):
     return directory
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize("name", ["traces.mcap", "metrics.parquet", "params.parquet", "history.parquet"])
 @pytest.mark.parametrize("damage", ["truncate", "remove"])
 def test_damaged_run_file_is_named(finished_run, tmp_path, name, damage):
@@ -201,6 +209,7 @@ def test_evaluate_never_returns_nan(quick_problem, X):
     assert frame.feasible.dtype == bool
 
 
+@pytest.mark.e2e
 def test_a_bad_value_in_any_sweep_job_stops_the_sweep_before_it_starts(tmp_path):
     directory = tmp_path / "sweep"
     process = app("-m", "+experiment=paper", "seed=0,1", "bounds.kd0=[5,100],[100,5]", "progress=false",
@@ -211,6 +220,7 @@ def test_a_bad_value_in_any_sweep_job_stops_the_sweep_before_it_starts(tmp_path)
     assert not directory.exists()
 
 
+@pytest.mark.e2e
 def test_a_bad_group_choice_in_a_later_sweep_job_stops_the_sweep_before_it_starts(tmp_path):
     directory = tmp_path / "sweep"
     process = app("-m", "+experiment=paper", "seed=0,1", "optimizer=pso,nosuch", "progress=false",
@@ -220,6 +230,7 @@ def test_a_bad_group_choice_in_a_later_sweep_job_stops_the_sweep_before_it_start
     assert not directory.exists()  # not even a folder holding only multirun.yaml
 
 
+@pytest.mark.e2e
 def test_interrupt_before_the_first_iteration_says_there_is_nothing_to_resume(tmp_path):
     directory = tmp_path / "early"
     process = app("+experiment=paper", "sim.duration=2000", "progress=false", f"hydra.run.dir={directory}")
@@ -248,6 +259,7 @@ def test_the_console_table_never_prints_nan():
     assert "nan" not in comparison_table(metrics, condition="a staircase command").lower()
 
 
+@pytest.mark.e2e
 def test_workers_exit_when_their_parent_is_killed(tmp_path):
     script = ("import fpid, sys, time\n"
               "from fpid.tuning.pool import WorkerPool\n"
@@ -275,6 +287,7 @@ def alive(pid: int) -> bool:
         return False
 
 
+@pytest.mark.e2e
 def test_a_problem_too_large_for_memory_is_refused_in_one_line(tmp_path):
     directory = tmp_path / "huge"
     process = app("+experiment=paper", "sim.duration=1e6", f"hydra.run.dir={directory}")
@@ -290,6 +303,7 @@ QUICK = ["+experiment=paper", "optimizer.budget=12", "optimizer.swarm_size=4", "
          "traces=false", "workers=1"]
 
 
+@pytest.mark.e2e
 def test_a_used_run_folder_is_refused_unless_resume_or_overwrite(tmp_path):
     directory = tmp_path / "run"
     first = app(*QUICK, f"hydra.run.dir={directory}")
@@ -314,6 +328,7 @@ def test_a_refused_resume_names_the_setting_that_differs(tmp_path):
         tune(other, checkpoint=tmp_path, resume=True)
 
 
+@pytest.mark.e2e
 def test_misleading_settings_are_warned_about(tmp_path):
     process = app(*QUICK[:-1], "workers=3", "sim.duration=1.5", f"hydra.run.dir={tmp_path / 'run'}")
     _, stderr = process.communicate(timeout=120)
@@ -322,6 +337,7 @@ def test_misleading_settings_are_warned_about(tmp_path):
     assert "baseline fuzzy PID is not stable within sim.duration = 1.5 s" in stderr
 
 
+@pytest.mark.e2e
 def test_a_resume_says_where_it_continues(tmp_path):
     directory = tmp_path / "interrupted"
     process = app(*LONG, f"hydra.run.dir={directory}")
@@ -348,6 +364,7 @@ def test_a_failing_write_gives_one_clear_error_and_no_half_file(tmp_path, monkey
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.e2e
 def test_a_run_folder_that_cannot_be_created_is_one_line(tmp_path):
     process = app(*QUICK, "hydra.run.dir=/proc/fpid-cannot-exist/run")
     _, stderr = process.communicate(timeout=60)

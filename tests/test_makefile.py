@@ -5,6 +5,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.e2e  # every test here starts processes (the app, a sweep, make)
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

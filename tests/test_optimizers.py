@@ -84,6 +84,7 @@ def test_an_old_pickle_checkpoint_is_refused(tmp_path):
         store.read_checkpoint(tmp_path)
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize("old, new", [("pso.swarm_size=40", "optimizer.swarm_size"),
                                       ("pso.bounds.kp0=[1,2]", "bounds.kp0"),
                                       ("pso.iterations=9", "optimizer.budget"), ("pso.selection=penalty",
@@ -97,6 +98,7 @@ def test_an_old_key_names_the_new_one(old, new):
         + result.stderr.split(": ", 3)[3].strip() and new in result.stderr
 
 
+@pytest.mark.e2e
 def test_two_processes_share_one_sqlite_study(tmp_path):
     url = f"sqlite:///{tmp_path / 'study.db'}"
     command = [sys.executable, "-m", "fpid.run", "+experiment=paper", "optimizer=tpe", "optimizer.budget=40",
@@ -118,6 +120,7 @@ def test_two_processes_share_one_sqlite_study(tmp_path):
     np.testing.assert_allclose(sorted(both.J), values)  # every trial of the study is one process's evaluation
 
 
+@pytest.mark.e2e
 def test_the_optimizer_study_report(tmp_path):
     command = [sys.executable, "-m", "fpid.run", "-m", "+experiment=paper", "optimizer=pso,random", "seed=0,1",
                "optimizer.budget=40", "sim.duration=2", "figures=false", "traces=false", "progress=false",

@@ -11,6 +11,8 @@ import pytest
 import fpid
 from fpid.problem import pareto
 
+pytestmark = pytest.mark.e2e  # every test here starts the app or a sweep
+
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ["optimizer.budget=160", "optimizer.pop_size=16", "sim.duration=3", "progress=false", "traces=false"]
 

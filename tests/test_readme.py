@@ -63,6 +63,7 @@ def test_each_documented_run_composes_and_validates(command):
     Settings.parse(fpid.compose(experiment, overrides))
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize("module", MODULES)
 def test_each_documented_module_answers_help(module):
     result = subprocess.run([sys.executable, "-m", module, "--help"], cwd=ROOT, capture_output=True, text=True,
@@ -78,6 +79,7 @@ def python_blocks(section: str) -> list[str]:
     return re.findall(r"```python\n(.*?)```", body, flags=re.S)
 
 
+@pytest.mark.e2e
 def test_the_from_python_section_runs_as_written(problem):
     """Its blocks, in order, with X and theta given (the names the text leaves to the reader)."""
     names = {"X": problem.baseline[None, :], "theta": problem.baseline}
@@ -88,6 +90,7 @@ def test_the_from_python_section_runs_as_written(problem):
     assert names["result"].best_J < names["prob"].evaluate(names["prob"].baseline).J.iloc[0]
 
 
+@pytest.mark.e2e
 def test_the_store_is_reachable_after_a_plain_import_fpid():
     result = subprocess.run([sys.executable, "-c", "import fpid; print(fpid.store.read_run.__module__)"],
                             capture_output=True, text=True, check=True)

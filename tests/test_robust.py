@@ -151,6 +151,7 @@ def test_shaping_is_off_in_the_paper_experiment(paper_cfg):
     assert math.isclose(fpid.Problem(paper_cfg).stacked.commands[0].max(), 1.0)
 
 
+@pytest.mark.e2e
 def test_a_robust_run_tunes_both_and_robustness_compares_them_over_the_envelope(tmp_path):
     from analysis.robustness import robustness
     from tests.test_app import SMALL, run_app

@@ -128,6 +128,7 @@ print(vector_path(), "identical" if np.array_equal(fast, problem.raw_metrics(X))
 """
 
 
+@pytest.mark.e2e
 def test_a_cpu_without_avx512_gets_bit_identical_metrics(tmp_path):
     """The kernel compiled for AVX2 only (NUMBA_CPU_NAME / NUMBA_CPU_FEATURES), in a fresh process and cache."""
     env = {**os.environ, "NUMBA_CPU_NAME": "haswell", "NUMBA_CPU_FEATURES": AVX2, "NUMBA_CACHE_DIR": str(tmp_path)}

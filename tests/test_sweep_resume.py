@@ -7,8 +7,11 @@ import time
 from pathlib import Path
 
 import pandas as pd
+import pytest
 
 from analysis.aggregate import aggregate
+
+pytestmark = pytest.mark.e2e  # every test here starts the app or a sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = ["-m", "+experiment=paper", "seed=range(0,4)", "optimizer.budget=600", "optimizer.swarm_size=6",

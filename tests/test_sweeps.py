@@ -14,6 +14,8 @@ from analysis.aggregate import aggregate
 from analysis.robustness import robustness
 from fpid import store
 
+pytestmark = pytest.mark.e2e  # every test here starts the app or a sweep
+
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ["optimizer.budget=12", "optimizer.swarm_size=4", "progress=false"]
 
