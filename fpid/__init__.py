@@ -6,6 +6,7 @@ settings/       typed settings parsed from a composed config, optimizer options,
 problem/        Problem: conditions, eq. 7 and its constraints, Pareto and robust scoring (one process)
 store/          run files: Parquet, MCAP, checkpoints, run.json, run.log, figures, the console table
 tuning/         the ask/tell loop, the worker pool, PSO and the optimizer adapters
+export/         the tuned controller as embedded C99, checked bit for bit (python -m fpid.export)
 export/         the tuned controller as embedded C
 app/            the Hydra app (python -m fpid.run), one job, the bench, the sweep glue; nothing imports it
 Each layer imports only layers below it (import-linter contracts in pyproject.toml; tests/test_layers.py).

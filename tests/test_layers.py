@@ -115,7 +115,7 @@ def test_no_module_is_over_400_lines_but_the_kernels():
 
 
 def test_every_layer_package_says_what_it_is_and_what_it_exports():
-    for package in ("model", "settings", "problem", "store", "tuning", "app"):
+    for package in ("model", "settings", "problem", "store", "tuning", "export", "app"):
         source = (ROOT / "fpid" / package / "__init__.py").read_text()
         tree = ast.parse(source)
         docstring = ast.get_docstring(tree)
