@@ -19,6 +19,7 @@ from hypothesis.extra.numpy import arrays
 import fpid
 from fpid import store
 from fpid.problem.problem import Problem
+from fpid.tuning import pool as pool_module
 from fpid.tuning.pool import WorkerError, WorkerPool
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -137,11 +138,27 @@ def test_resume_refuses_other_settings(tmp_path):
 def test_a_killed_worker_is_replaced_and_results_are_unchanged(problem):
     X = np.random.default_rng(2).uniform(*problem.bounds.T, (16, 6))
     with WorkerPool(problem, 2) as evaluator:
-        victim = next(iter(evaluator._pool._processes.values()))
-        os.kill(victim.pid, signal.SIGKILL)
-        victim.join(timeout=10)
-        with pytest.warns(RuntimeWarning, match="pool was replaced"):
+        victim = evaluator.pids[0]
+        os.kill(victim, signal.SIGKILL)
+        with pytest.warns(RuntimeWarning, match="died while evaluating chunk 0 of 2; it was replaced"):
             np.testing.assert_array_equal(evaluator(X), problem.raw_metrics(X))
+        assert victim not in evaluator.pids and len(evaluator.pids) == 2
+
+
+@pytest.mark.e2e
+def test_a_stopped_worker_is_found_replaced_and_its_chunk_evaluated_again(problem, monkeypatch):
+    """A worker stopped with SIGSTOP (or hung) is noticed after its chunk's time limit, not waited for forever."""
+    monkeypatch.setattr(pool_module, "HANG_FLOOR", 1.0)
+    X = np.random.default_rng(3).uniform(*problem.bounds.T, (16, 6))
+    with WorkerPool(problem, 2) as evaluator:
+        evaluator(X)  # measures the speed
+        victim = evaluator.pids[1]
+        os.kill(victim, signal.SIGSTOP)
+        started = time.monotonic()
+        with pytest.warns(RuntimeWarning, match="did not answer within .* s while evaluating chunk 1 of 2"):
+            np.testing.assert_array_equal(evaluator(X), problem.raw_metrics(X))
+        assert time.monotonic() - started < 30 and victim not in evaluator.pids
+    assert not alive(victim)
 
 
 class Fragile(Problem):
@@ -265,7 +282,7 @@ def test_workers_exit_when_their_parent_is_killed(tmp_path):
               "from fpid.tuning.pool import WorkerPool\n"
               "problem = fpid.Problem(fpid.compose('paper', ['sim.duration=2']))\n"
               "evaluator = WorkerPool(problem, 2)\n"
-              "print(' '.join(str(pid) for pid in evaluator._pool._processes), flush=True)\n"
+              "print(' '.join(str(pid) for pid in evaluator.pids), flush=True)\n"
               "time.sleep(120)\n")
     parent = subprocess.Popen([sys.executable, "-c", script], cwd=ROOT, stdout=subprocess.PIPE, text=True)
     workers = [int(pid) for pid in parent.stdout.readline().split()]
@@ -369,3 +386,48 @@ def test_a_run_folder_that_cannot_be_created_is_one_line(tmp_path):
     process = app(*QUICK, "hydra.run.dir=/proc/fpid-cannot-exist/run")
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 2 and "cannot create it" in stderr and len(stderr.strip().splitlines()) == 1
+
+
+def descendants(pid: int) -> set[int]:
+    """Every living process below pid (children, their children, ...), from /proc."""
+    parents = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if fields[0] != "Z":
+                parents[int(entry.name)] = int(fields[1])
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {child for child, parent in parents.items() if parent in frontier} - found
+        found |= frontier
+    return found
+
+
+@pytest.mark.e2e
+@pytest.mark.parametrize("signum, workers", [(signal.SIGINT, 2), (signal.SIGTERM, 2), (signal.SIGTERM, 1)])
+def test_an_interrupt_during_a_long_batch_stops_the_workers_at_once(tmp_path, signum, workers):
+    """Within 2 s (SLURM kills 30 s after SIGTERM): the running batch is dropped, what completed is kept.
+
+    With one worker the batch runs in this process, in kernel calls short enough for the signal to be seen.
+    """
+    directory = tmp_path / "long"
+    process = app("+experiment=paper", "optimizer.swarm_size=600", "optimizer.budget=6000", "sim.duration=50",
+                  f"workers={workers}", "progress=false", f"hydra.run.dir={directory}")
+    wait_for(directory / store.CHECKPOINT, timeout=120)
+    time.sleep(0.3)  # inside the second batch: 600 particles x 50,001 steps
+    children = descendants(process.pid)
+    assert len(children) >= workers  # the workers (if two) and the figure child
+    started = time.monotonic()
+    process.send_signal(signum)
+    _, stderr = process.communicate(timeout=60)
+    took = time.monotonic() - started
+    assert process.returncode == 130 and "resume=true" in stderr, stderr[-2000:]
+    assert took < 3.0, f"{took:.2f} s to stop"  # 2 s is the target; the margin is for a loaded machine
+    assert store.checkpoint_size(directory)[1] % 600 == 0
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline and any(alive(pid) for pid in children):
+        time.sleep(0.1)
+    assert not any(alive(pid) for pid in children)

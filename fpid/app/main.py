@@ -50,8 +50,8 @@ def _end(record, status: str, directory: Path, keep: bool) -> None:
     _discard_if_fresh(directory, keep)
 
 
-def end_without_teardown() -> None:
-    """Exit 0 once Hydra returned: exit handlers run; module teardown (0.3 s), idle joblib workers (0.5 s) skipped."""
+def end_without_teardown(status: int = 0) -> None:
+    """Exit with status once Hydra returned: exit handlers run; module teardown (0.3-2 s), idle joblib workers skipped."""
     loky = sys.modules.get("joblib.externals.loky.reusable_executor")
     executor = getattr(loky, "_executor", None)
     if executor is not None:  # the joblib launcher's workers have finished their jobs: stop them now
@@ -63,7 +63,7 @@ def end_without_teardown() -> None:
             stream.flush()
         except (OSError, ValueError):  # a closed pipe (`| head`) or stream: nothing more to show
             pass
-    os._exit(0)
+    os._exit(status)
 
 
 def interrupt_message(directory: Path, name: str, sweep_dir: Path | None = None) -> str:
@@ -131,8 +131,13 @@ def entry() -> None:
         sys.exit(2)
     try:
         main()
-        end_without_teardown()
+        status = 0
+    except SystemExit as leaving:  # a run's exit code, or Hydra's
+        status = leaving.code if isinstance(leaving.code, int) else (0 if leaving.code is None else 1)
+        if isinstance(leaving.code, str):
+            print(leaving.code, file=sys.stderr)
     except KeyboardInterrupt:  # between a sweep's jobs, outside any run's own handler
         print("\nfpid: interrupted between jobs; repeat the same command with resume=true (and the same "
               "hydra.sweep.dir) to go on", file=sys.stderr)
-        sys.exit(130)
+        status = 130
+    end_without_teardown(status)

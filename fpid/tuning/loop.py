@@ -119,8 +119,8 @@ def tune(problem: Problem, *, evaluator: Callable[[np.ndarray], np.ndarray] | No
     def save():
         write_checkpoint(history_table(settings.name, batches), len(batches), digest, checkpoint, record)
 
-    own_evaluator = evaluator is None
-    evaluator = evaluator or WorkerPool(problem, problem.settings.workers)
+    own_pool = WorkerPool(problem, problem.settings.workers) if evaluator is None else None
+    evaluator = evaluator or own_pool
     try:
         while evaluations < settings.budget:
             started = time.perf_counter()
@@ -146,13 +146,14 @@ def tune(problem: Problem, *, evaluator: Callable[[np.ndarray], np.ndarray] | No
                 on_batch(evaluations, best_series(batches, best))
         if checkpoint is not None and len(batches) > saved:
             save()
-    except BaseException:  # an interrupt, a dead pool, a failing callback: keep every completed batch
+    except BaseException:  # an interrupt, a dead pool, a failing callback: stop the workers, keep every batch
+        if own_pool is not None:
+            own_pool.terminate()
         if checkpoint is not None and len(batches) > saved:
             save()
         raise
-    finally:
-        if own_evaluator:
-            evaluator.close()
+    if own_pool is not None:
+        own_pool.close()
     history = history_table(settings.name, batches)
     theta = np.array([batches[best.batch][name][best.position] for name in PARAMETER_NAMES], dtype=float)
     return TuneResult(theta, float(best.J), history, pd.DataFrame(timing))
