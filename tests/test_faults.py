@@ -107,7 +107,7 @@ def test_interrupt_then_resume_equals_an_uninterrupted_run(tmp_path, signum):
     assert not (directory / "params.parquet").exists()
     assert not list(directory.rglob("*.tmp"))
     assert json.loads((directory / "run.json").read_text())["status"] == "interrupted"
-    saved = store.read_checkpoint(directory)
+    saved = store.read_checkpoint(directory).batches
     assert 0 < len(saved) <= 201 and all(len(batch) == 30 for batch in saved)
     if signum != signal.SIGINT:
         return

@@ -59,7 +59,7 @@ def test_an_interrupted_run_resumes_bit_for_bit(tmp_path, name):
 
     with pytest.raises(Stop):
         fpid.tune(cfg, checkpoint=tmp_path, on_batch=stop_after_three)
-    saved = sum(len(batch) for batch in store.read_checkpoint(tmp_path))
+    saved = sum(len(batch) for batch in store.read_checkpoint(tmp_path).batches)
     assert 24 <= saved < 50
     resumed = fpid.tune(cfg, checkpoint=tmp_path, resume=True)
     pd.testing.assert_frame_equal(resumed.history, straight.history)

@@ -1,13 +1,17 @@
-"""Before Hydra writes anything: refuse a folder that cannot be made, or holds results (unless resume or overwrite)."""
+"""Before Hydra writes anything: refuse a folder that cannot be made, is in use, or holds results unless asked."""
 
 import os
 import shutil
 import tempfile
 from pathlib import Path
 
+from fpid.app.sweep_resume import hydra_files
 from fpid.settings.renamed import split_override
+from fpid.store.provenance import lock_owner
 
 RESULTS = ("metrics.parquet", "checkpoint.json", "history.parquet")  # what a run leaves that a new one would bury
+FLAGS = ("resume", "overwrite")  # read here, before Hydra parses them
+FOUND = {}  # folder -> (its .hydra files, its entries) before Hydra wrote there: a refused resume puts them back
 
 
 def _value(argv: list[str], key: str) -> str | None:
@@ -20,8 +24,14 @@ def _value(argv: list[str], key: str) -> str | None:
     return found
 
 
-def _true(value: str | None) -> bool:
-    return value is not None and value.strip().lower() in ("true", "1", "yes")
+def flag(argv: list[str], key: str) -> bool:
+    """A true/false override read before Hydra; ValueError naming the key for anything else."""
+    value = _value(argv, key)
+    if value is None or value.strip().lower() == "false":
+        return False
+    if value.strip().lower() == "true":
+        return True
+    raise ValueError(f"{key}: expected true or false, got {value!r}")
 
 
 def holds_results(folder: Path) -> bool:
@@ -32,11 +42,23 @@ def holds_results(folder: Path) -> bool:
         (job / name).is_file() for job in folder.iterdir() if job.is_dir() for name in RESULTS)
 
 
+def in_use(folder: Path) -> int | None:
+    """The pid of a live fpid run holding folder's run.lock, or a job folder's in it; None when none does."""
+    if not folder.is_dir():
+        return None
+    locks = [folder / "run.lock", *(job / "run.lock" for job in folder.iterdir() if job.is_dir())]
+    return next((owner for owner in map(lock_owner, locks) if owner is not None), None)
+
+
 def not_writable(folder: Path) -> str | None:
-    """Why folder cannot be created or written in (tried with a scratch folder in its nearest existing parent)."""
+    """Why folder cannot be created or written in: a name too long, or no write (tried in its nearest parent)."""
     parent = folder
     while not parent.exists() and parent != parent.parent:
         parent = parent.parent
+    longest = max((part for part in folder.parts), key=len, default="")
+    limit = os.pathconf(parent, "PC_NAME_MAX") if parent.exists() else 255
+    if len(longest) > limit:
+        return f"a name in it is {len(longest)} characters, above this file system's limit of {limit}"
     try:
         os.rmdir(tempfile.mkdtemp(prefix=".fpid-check-", dir=parent))
     except OSError as error:
@@ -48,6 +70,10 @@ def check_folder(argv: list[str]) -> str | None:
     """None when the command may go on (removing the folder first with overwrite=true); else one line why not."""
     multirun = "-m" in argv or "--multirun" in argv
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+    try:
+        resume, overwrite = (flag(argv, name) for name in FLAGS)
+    except ValueError as error:
+        return str(error)
     given = _value(argv, key)
     if given is None:  # the default folders carry the time: never one in use
         return None
@@ -55,9 +81,15 @@ def check_folder(argv: list[str]) -> str | None:
     problem = not_writable(folder)
     if problem:
         return f"{key}={folder}: cannot create it ({problem})"
-    if not holds_results(folder) or _true(_value(argv, "resume")):
+    owner = in_use(folder)
+    if owner is not None:
+        return (f"{key}={folder}: another fpid process (pid {owner}) is running in it; wait for it, or give "
+                f"another {key}")
+    if resume and not multirun and folder.is_dir():
+        FOUND[folder.resolve()] = hydra_files(folder), {entry.name for entry in folder.iterdir()}
+    if not holds_results(folder) or resume:
         return None
-    if _true(_value(argv, "overwrite")):
+    if overwrite:
         shutil.rmtree(folder)
         return None
     kind = "sweep" if multirun else "run"

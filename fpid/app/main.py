@@ -15,17 +15,23 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from fpid.app import sweep_resume
-from fpid.app.folders import check_folder
+from fpid.app.folders import FOUND, check_folder
 from fpid.settings.compose import CONFIG_DIR
+from fpid.settings.digest import check_same_settings
 from fpid.settings.renamed import renamed_key
 from fpid.settings.settings import Settings
+from fpid.store.checkpoint import read_checkpoint
 from fpid.store.files import CHECKPOINT, RunFileError, say
-from fpid.store.provenance import RunLock, RunRecord
+from fpid.store.provenance import FolderInUse, RunLock, RunRecord
 from fpid.tuning.pool import WorkerError
 
 
 class Interrupted(Exception):
     """SIGINT or SIGTERM arrived during a run."""
+
+
+class Refused(Exception):
+    """A resume that cannot go on, found before the run wrote anything: the folder is left as it was."""
 
 
 def _raise_interrupt(signum, frame):
@@ -50,8 +56,33 @@ def _end(record, status: str, directory: Path, keep: bool) -> None:
     _discard_if_fresh(directory, keep)
 
 
+def check_resume(directory: Path, settings: Settings) -> None:
+    """Refused unless the folder's checkpoint is intact (checksum) and was written with these settings."""
+    try:
+        saved = read_checkpoint(directory)
+        check_same_settings(saved.note, settings, directory / CHECKPOINT)
+    except (ValueError, RunFileError) as error:
+        raise Refused(str(error)) from None
+
+
+def remove_temporaries(directory: Path) -> None:
+    """The run's own half-written files (.NAME.*.tmp) that a killed process left; the lock says none is writing."""
+    for path in Path(directory).rglob(".*.tmp"):
+        path.unlink(missing_ok=True)
+
+
+def put_back_hydra_files(directory: Path, sweep_dir: Path | None) -> None:
+    """The .hydra files a refused resume found, written back over the ones Hydra wrote for it."""
+    if sweep_dir is not None:
+        found = sweep_resume.snapshot_of(directory, sweep_dir)
+        if found is not None:
+            sweep_resume.put_back(directory, found)
+    elif directory.resolve() in FOUND:
+        sweep_resume.put_back(directory, *FOUND[directory.resolve()])
+
+
 def end_without_teardown(status: int = 0) -> None:
-    """Exit with status once Hydra returned: exit handlers run; module teardown (0.3-2 s), idle joblib workers skipped."""
+    """Exit with status once Hydra returned: exit handlers run; module teardown (0.3-2 s), idle joblib workers not."""
     loky = sys.modules.get("joblib.externals.loky.reusable_executor")
     executor = getattr(loky, "_executor", None)
     if executor is not None:  # the joblib launcher's workers have finished their jobs: stop them now
@@ -91,7 +122,7 @@ def main(cfg: DictConfig) -> None:
     previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     record = None
     try:
-        Settings.parse(cfg)
+        settings = Settings.parse(cfg)
         if resume and sweep_dir is not None:
             if sweep_resume.skip_if_complete(directory, sweep_dir, overrides):
                 print(f"fpid: {directory}: complete, skipped (resume)")
@@ -99,11 +130,18 @@ def main(cfg: DictConfig) -> None:
             if not (directory / CHECKPOINT).is_file():  # a job the interrupted sweep never reached
                 cfg.resume = resume = False
         with RunLock(directory):
+            if resume:
+                check_resume(directory, settings)
+                remove_temporaries(directory)
             record = RunRecord(directory, overrides)
             from fpid.app.job import run  # numba, pandas, matplotlib's child: only where a job runs
 
             run(cfg, directory)
             record.finish("complete")
+    except (Refused, FolderInUse) as error:  # nothing written: no run.log line or run.json change; .hydra put back
+        put_back_hydra_files(directory, sweep_dir)
+        print(f"fpid: error: {error}", file=sys.stderr)
+        sys.exit(2)
     except (ValueError, RunFileError) as error:
         if debug:
             traceback.print_exc()

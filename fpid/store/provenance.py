@@ -71,8 +71,15 @@ def _stamp(seconds: float) -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime(seconds))
 
 
+class FolderInUse(ValueError):
+    """Another live fpid process holds the folder's run.lock."""
+
+
 class RunLock:
-    """run.lock holding the owner's pid: a second live process is refused, a dead owner's lock is taken over."""
+    """run.lock holding the owner's pid and start time: a second live run is refused, a dead owner's lock taken over.
+
+    The start time tells a live owner from an unrelated process that got its pid after the owner died.
+    """
 
     def __init__(self, directory: Path):
         self.path = Path(directory) / "run.lock"
@@ -83,36 +90,49 @@ class RunLock:
             try:
                 handle = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
             except FileExistsError:
-                owner = _owner(self.path)
-                if owner is not None and owner != os.getpid() and _alive(owner):
-                    raise ValueError(f"{self.path.parent}: another fpid process (pid {owner}) is running in this "
+                owner = lock_owner(self.path)
+                if owner is not None and owner != os.getpid():
+                    raise FolderInUse(f"{self.path.parent}: another fpid process (pid {owner}) is running in this "
                                      "folder; wait for it, or give another hydra.run.dir") from None
-                print(f"fpid: taking over {self.path} of a process that is gone (pid {owner})", file=sys.stderr)
+                print(f"fpid: taking over {self.path} of a process that is gone", file=sys.stderr)
                 self.path.unlink(missing_ok=True)
                 continue
             with os.fdopen(handle, "w") as stream:
-                stream.write(str(os.getpid()))
+                stream.write(f"{os.getpid()} {process_start(os.getpid())}")
             return self
 
     def __exit__(self, *exc):
-        if _owner(self.path) == os.getpid():
+        if _recorded(self.path)[0] == os.getpid():
             self.path.unlink(missing_ok=True)
 
 
-def _owner(path: Path) -> int | None:
-    """The pid written in a lock file (None if unreadable)."""
+def process_start(pid: int) -> int | None:
+    """When a process started (clock ticks after boot, /proc/PID/stat field 22), or None if it does not exist."""
     try:
-        return int(path.read_text().strip())
-    except (OSError, ValueError):
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
         return None
+    return int(fields[19]) if fields[0] != "Z" else None
 
 
-def _alive(pid: int) -> bool:
-    """True while a process with this pid exists."""
+def _recorded(path: Path) -> tuple[int | None, int | None]:
+    """The (pid, start time) a lock file holds; start time None in a lock of an older fpid (pid only)."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
+        parts = path.read_text().split()
+        return int(parts[0]), (int(parts[1]) if len(parts) > 1 and parts[1] != "None" else None)
+    except (OSError, ValueError, IndexError):
+        return None, None
+
+
+def lock_owner(path: Path) -> int | None:
+    """The pid of the live fpid process holding a lock file, or None when the lock is stale (or absent)."""
+    pid, started = _recorded(path)
+    if pid is None or process_start(pid) is None:
+        return None
+    if started is not None:
+        return pid if process_start(pid) == started else None
+    try:  # an older lock: the pid's command line must be an fpid run
+        command = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ")
+    except OSError:
+        return None
+    return pid if b"fpid" in command else None

@@ -13,8 +13,9 @@ from fpid.names import PARAMETER_NAMES
 from fpid.problem.conditions import random_streams
 from fpid.problem.fitness import rank
 from fpid.problem.problem import Problem
-from fpid.settings.digest import settings_digest, settings_record
+from fpid.settings.digest import check_same_settings, settings_digest, settings_record
 from fpid.store.checkpoint import read_checkpoint, write_checkpoint
+from fpid.store.files import CHECKPOINT
 from fpid.tuning.optimizers import make_optimizer
 from fpid.tuning.pool import WorkerPool
 
@@ -105,19 +106,22 @@ def tune(problem: Problem, *, evaluator: Callable[[np.ndarray], np.ndarray] | No
     optimizer = make_optimizer(problem, generator)
     digest, record = settings_digest(problem.settings), settings_record(problem.settings)
     batches: list[dict] = []
+    timing: list[dict] = []  # every batch's, across resumes
     best = None
     if resume:
-        frames = read_checkpoint(checkpoint, digest, record)
-        replay(optimizer, frames, settings.name)
-        for frame in frames:
+        saved = read_checkpoint(checkpoint)
+        check_same_settings(saved.note, problem.settings, Path(checkpoint) / CHECKPOINT)
+        replay(optimizer, saved.batches, settings.name)
+        for frame in saved.batches:
             batches.append({key: frame[key].to_numpy() for key in frame.columns if key != "optimizer"})
             best = incumbent(best, batches, settings.constraints)
+        timing = saved.timing
     evaluations = sum(len(batch["J"]) for batch in batches)
-    timing: list[dict] = []
     saved, saved_at = len(batches), time.perf_counter()  # batches in the checkpoint file, and when
 
     def save():
-        write_checkpoint(history_table(settings.name, batches), len(batches), digest, checkpoint, record)
+        note = {"digest": digest, "batches": len(batches), "settings": record, "timing": timing}
+        write_checkpoint(history_table(settings.name, batches), checkpoint, note)
 
     own_pool = WorkerPool(problem, problem.settings.workers) if evaluator is None else None
     evaluator = evaluator or own_pool
@@ -155,5 +159,6 @@ def tune(problem: Problem, *, evaluator: Callable[[np.ndarray], np.ndarray] | No
     if own_pool is not None:
         own_pool.close()
     history = history_table(settings.name, batches)
+    timing = pd.DataFrame(timing, columns=["iteration", "evaluations", "evaluate_s", "ask_tell_s"])
     theta = np.array([batches[best.batch][name][best.position] for name in PARAMETER_NAMES], dtype=float)
-    return TuneResult(theta, float(best.J), history, pd.DataFrame(timing))
+    return TuneResult(theta, float(best.J), history, timing)
