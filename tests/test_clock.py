@@ -86,7 +86,13 @@ def test_the_paper_experiments_baseline_row_is_the_papers(problem):
     assert abs(base["Sr"] - paper["Sr"]) <= 0.0005
 
 
-def test_the_final_depth_is_the_latest_stage_not_the_last_written():
+@pytest.mark.parametrize("stages", ["[[5,2],[0,1]]", "[[0,1],[5,2],[5,3]]"])
+def test_a_staircase_out_of_order_or_with_a_repeated_time_is_refused(stages):
+    with pytest.raises(ValueError, match=r"sim.staircase\[\d\]: its time .* must come after the stage before"):
+        problem(f"sim.staircase={stages}")
+
+
+def test_a_staircase_ending_at_zero_is_refused():
     with pytest.raises(ValueError, match="final depth"):
-        problem("sim.staircase=[[5,0],[0,1]]")
-    assert problem("sim.staircase=[[5,2],[0,0]]").stacked.references[0, -1] == 2.0
+        problem("sim.staircase=[[0,1],[5,0]]")
+    assert problem("sim.staircase=[[0,0],[5,2]]").stacked.references[0, -1] == 2.0

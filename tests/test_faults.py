@@ -35,6 +35,19 @@ BAD = [
     ("plant.den=[0,0]", "plant.den"), ("plant.den=[]", "plant.den"), ("plant.num=[1,2,3,4,5]", "plant.num"),
     ("fitness.weights.itae=-1", "fitness.weights.itae"), ("fitness.weights.saturation=-0.1",
                                                           "fitness.weights.saturation"),
+    ("+sim.dtt=0.002", "sim.dtt"), ("+optimizer.budgett=100", "optimizer.budgett"), ("+seeed=1", "seeed"),
+    ("controller.derivative_kick=maybe", "controller.derivative_kick"), ("figures=maybe", "figures"),
+    ("debug=foo", "debug"), ("progress=2", "progress"), ("resume=yes_please", "resume"),
+    ("sim.staircase=[[5,2],[0,1]]", "sim.staircase"), ("sim.staircase=[[0,1],[5,2],[5,3]]", "sim.staircase"),
+    ("bounds.kp0=[-1e308,1e308]", "bounds.kp0"), ("optimizer.budget=1e20", "optimizer.budget"),
+    ("seed=1e30", "seed"),
+]
+UNKNOWN = [  # a misspelt key with or without +: one line naming it and the nearest known key
+    ("sim.dtt=0.002", "sim.dtt: not a key fpid knows (did you mean `sim.dt`?)"),
+    ("+sim.dtt=0.002", "sim.dtt: not a key fpid knows (did you mean `sim.dt`?)"),
+    ("+optimizer.budgett=100", "optimizer.budgett: not a key fpid knows (did you mean `optimizer.budget`?)"),
+    ("+seeed=1", "seeed: not a key fpid knows (did you mean `seed`?)"),
+    ("+optimizer.c1=2", "optimizer.c1: not a key of this config (optimizer=pso has it)"),
 ]
 
 
@@ -61,6 +74,44 @@ def test_bad_value_through_the_cli(tmp_path, override, key):
 def test_bad_value_through_the_api(override, key):
     with pytest.raises(ValueError, match=f"^{key.replace('.', '[.]')}"):
         Problem(fpid.compose("paper", [override]))
+
+
+@pytest.mark.e2e
+@pytest.mark.parametrize("override, message", UNKNOWN)
+def test_an_unknown_key_is_refused_with_the_nearest_known_one(tmp_path, override, message):
+    directory = tmp_path / "run"
+    choice = ["optimizer=de"] if "c1" in override else []
+    process = app("+experiment=paper", *choice, override, f"hydra.run.dir={directory}")
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 2 and stderr.strip().splitlines() == [f"fpid: error: {message}; it would be ignored"]
+    assert not directory.exists()
+
+
+@pytest.mark.e2e
+@pytest.mark.parametrize("content, message", [
+    ("- a\n- b\n", "holds a list, not a mapping"), ("just a string\n", "holds a str, not a mapping"),
+    ("", "is empty"), ("sim:\n  dt: [0.001\n", "is not valid YAML at line 3"),
+])
+def test_an_experiment_file_that_is_not_a_mapping_is_one_line(tmp_path, content, message):
+    (tmp_path / "conf" / "experiment").mkdir(parents=True)
+    (tmp_path / "conf" / "experiment" / "mine.yaml").write_text(content)
+    directory = tmp_path / "run"
+    process = app("--config-dir", str(tmp_path / "conf"), "+experiment=mine", f"hydra.run.dir={directory}")
+    _, stderr = process.communicate(timeout=120)
+    lines = stderr.strip().splitlines()
+    assert process.returncode == 2 and len(lines) == 1 and lines[0].startswith("fpid: error: +experiment=mine: ")
+    assert message in lines[0] and not directory.exists()
+
+
+@pytest.mark.e2e
+def test_a_run_folder_name_too_long_for_the_file_system_is_one_line_and_leaves_nothing(tmp_path):
+    directory = tmp_path / "parent" / ("x" * 300)
+    process = app("+experiment=paper", f"hydra.run.dir={directory}")
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 2 and stderr.strip().splitlines() == [
+        f"fpid: error: hydra.run.dir={directory}: cannot create it (a name in it is 300 characters, above this file "
+        "system's limit of 255)"]
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.e2e

@@ -161,3 +161,39 @@ def test_a_crash_between_the_two_checkpoint_files_resumes_from_the_last_table(tm
     assert len(behind.batches) == len(saved.batches) and behind.note["evaluations"] == 16
     resumed = fpid.tune(cfg, checkpoint=tmp_path, resume=True)
     pd.testing.assert_frame_equal(resumed.history, fpid.tune(cfg).history)
+
+
+@pytest.mark.e2e
+@pytest.mark.parametrize("second", [["overwrite=true"], ["resume=true"], []])
+def test_a_folder_another_run_is_writing_is_refused_even_with_overwrite(tmp_path, second):
+    directory = tmp_path / "run"
+    first = app(*RUN, "optimizer.budget=600000", f"hydra.run.dir={directory}")
+    while store.checkpoint_size(directory) is None:
+        assert first.poll() is None
+        time.sleep(0.02)
+    hydra_config = (directory / ".hydra" / "config.yaml").read_bytes()
+    refused = app(*RUN, "seed=7", *second, f"hydra.run.dir={directory}")
+    _, stderr = refused.communicate(timeout=120)
+    assert refused.returncode == 2 and f"another fpid process (pid {first.pid}) is running in it" in stderr
+    assert (directory / ".hydra" / "config.yaml").read_bytes() == hydra_config
+    assert first.poll() is None  # still running, undisturbed
+    first.send_signal(signal.SIGINT)
+    assert first.wait(timeout=60) == 130
+    assert "seed=7" not in (directory / "run.log").read_text() + (directory / ".hydra" / "overrides.yaml").read_text()
+
+
+@pytest.mark.e2e
+@pytest.mark.parametrize("lock", ["{pid}", "{pid} 12345"])
+def test_a_stale_lock_whose_pid_now_belongs_to_another_process_is_taken_over(tmp_path, lock):
+    """A pid-only lock of an older fpid (the pid's command is not fpid), or a start time that is not the pid's."""
+    stranger = subprocess.Popen(["sleep", "60"])
+    try:
+        directory = tmp_path / "run"
+        directory.mkdir()
+        (directory / "run.lock").write_text(lock.format(pid=stranger.pid))
+        process = app(*RUN, "optimizer.budget=12", f"hydra.run.dir={directory}")
+        _, stderr = process.communicate(timeout=120)
+        assert process.returncode == 0, stderr[-2000:]
+        assert "taking over" in stderr and not (directory / "run.lock").exists()
+    finally:
+        stranger.kill()

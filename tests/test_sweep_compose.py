@@ -9,7 +9,7 @@ from omegaconf import OmegaConf
 
 from fpid.app import sweep_compose
 from fpid.app.sweep_compose import CachingConfigLoader
-from fpid.settings.compose import CONFIG_DIR
+from fpid.settings.location import CONFIG_DIR
 
 JOBS = [
     *[["+experiment=paper", f"seed={seed}", "fitness.weights.itae=2.0", "figures=false"] for seed in range(3)],

@@ -43,7 +43,7 @@ def test_the_installed_wheel_runs_the_paper_experiment_from_an_empty_folder(whee
     (site / "dependencies.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     empty = tmp_path / "empty"
     empty.mkdir()
-    where = subprocess.run([str(python), "-c", "import fpid, fpid.settings.compose as c; print(fpid.__file__); "
+    where = subprocess.run([str(python), "-c", "import fpid, fpid.settings.location as c; print(fpid.__file__); "
                             "print(c.CONFIG_DIR); print(fpid.compose('paper').experiment_name)"],
                            cwd=empty, check=True, capture_output=True, text=True).stdout.split()
     assert where[0].startswith(str(site)) and where[1].startswith(str(site)) and where[2] == "paper"

@@ -1,3 +1,3 @@
 """App: the Hydra app and one job, the benchmark, the pre-flight folder check and the sweep glue; nothing imports it."""
 
-__all__ = ["bench", "folders", "job", "main", "sweep_check", "sweep_compose", "sweep_resume"]
+__all__ = ["bench", "job", "main", "preflight", "sweep_check", "sweep_compose", "sweep_resume"]

@@ -3,6 +3,7 @@
 import atexit
 import logging
 import os
+import re
 import shutil
 import signal
 import sys
@@ -11,13 +12,15 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.errors import HydraException
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from fpid.app import sweep_resume
-from fpid.app.folders import FOUND, check_folder
-from fpid.settings.compose import CONFIG_DIR
+from fpid.app.preflight import FOUND, check_experiment, check_folder
 from fpid.settings.digest import check_same_settings
+from fpid.settings.known import unknown_key_error
+from fpid.settings.location import CONFIG_DIR
 from fpid.settings.renamed import renamed_key
 from fpid.settings.settings import Settings
 from fpid.store.checkpoint import read_checkpoint
@@ -81,6 +84,16 @@ def put_back_hydra_files(directory: Path, sweep_dir: Path | None) -> None:
         sweep_resume.put_back(directory, *FOUND[directory.resolve()])
 
 
+def hydra_error(error: Exception) -> str:
+    """Hydra's composition error in one line; an override of a key no config has, with the nearest known key."""
+    text = str(error).strip()
+    missing = re.match(r"Could not override '([^']+)'", text)
+    if missing:
+        return str(unknown_key_error([missing.group(1)], []))
+    text = text.split("\nConfig search path", 1)[0]  # Hydra lists its search path after the choices it has
+    return " ".join(line.strip() for line in text.splitlines() if line.strip())
+
+
 def end_without_teardown(status: int = 0) -> None:
     """Exit with status once Hydra returned: exit handlers run; module teardown (0.3-2 s), idle joblib workers not."""
     loky = sys.modules.get("joblib.externals.loky.reusable_executor")
@@ -115,8 +128,8 @@ def main(cfg: DictConfig) -> None:
     """Entry point: validate, run, and turn bad input or an interrupt into one clear line."""
     hydra_config = HydraConfig.get()
     directory = Path(hydra_config.runtime.output_dir)
-    debug = bool(cfg.get("debug", False))
-    resume = bool(cfg.get("resume", False))
+    debug = cfg.get("debug", False) is True  # the settings refuse anything but true or false
+    resume = cfg.get("resume", False) is True
     overrides = list(hydra_config.overrides.task)
     sweep_dir = Path(hydra_config.sweep.dir) if hydra_config.mode == RunMode.MULTIRUN else None
     previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -163,13 +176,17 @@ def main(cfg: DictConfig) -> None:
 
 def entry() -> None:
     """`python -m fpid.run`: refuse moved keys and used folders before Hydra writes anything, then run and exit."""
-    moved = renamed_key(sys.argv[1:]) or check_folder(sys.argv[1:])
-    if moved:
-        print(f"fpid: error: {moved}", file=sys.stderr)
+    refused = renamed_key(sys.argv[1:]) or check_experiment(sys.argv[1:]) or check_folder(sys.argv[1:])
+    if refused:
+        print(f"fpid: error: {refused}", file=sys.stderr)
         sys.exit(2)
+    os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra's errors reach us, to be said in one line
     try:
         main()
         status = 0
+    except HydraException as error:  # composition: an unknown key, a missing config, a bad override
+        print(f"fpid: error: {hydra_error(error)}", file=sys.stderr)
+        status = 2
     except SystemExit as leaving:  # a run's exit code, or Hydra's
         status = leaving.code if isinstance(leaving.code, int) else (0 if leaving.code is None else 1)
         if isinstance(leaving.code, str):

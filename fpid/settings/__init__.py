@@ -5,7 +5,7 @@ from fpid.lazy import attributes
 __all__ = ["CONFIG_DIR", "ControllerSettings", "FitnessSettings", "OptimizerSettings", "PlantSettings", "Settings",
            "SimSettings", "compose", "renamed_key", "settings_digest", "settings_record", "split_override"]
 __getattr__ = attributes(__name__, {
-    "CONFIG_DIR": "fpid.settings.compose", "compose": "fpid.settings.compose",
+    "CONFIG_DIR": "fpid.settings.location", "compose": "fpid.settings.compose",
     "ControllerSettings": "fpid.settings.sections", "PlantSettings": "fpid.settings.sections",
     "SimSettings": "fpid.settings.sections", "FitnessSettings": "fpid.settings.fitness",
     "OptimizerSettings": "fpid.settings.options", "Settings": "fpid.settings.settings",

@@ -1,14 +1,11 @@
-"""The project's Hydra config: where conf/ is (the checkout's, or the copy inside an installed wheel) and compose()."""
-
-from pathlib import Path
+"""The project's Hydra config composed from Python (notebooks, tests, analysis), and config transforms."""
 
 from hydra import compose as hydra_compose
 from hydra import initialize_config_dir
 from omegaconf import DictConfig, OmegaConf
 
+from fpid.settings.location import CONFIG_DIR
 from fpid.settings.renamed import renamed_key
-
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "conf"  # in a checkout a link to the top-level conf/
 
 
 def compose(experiment: str | None = "paper", overrides: list[str] | None = None) -> DictConfig:

@@ -11,6 +11,7 @@ from fpid.settings.values import number, section
 
 AGGREGATES = ("mean", "worst", "cvar")
 SCENARIO_KEYS = ("step", "disturbance")  # besides the plant's deviation names
+BOUND_LIMIT = 1e12  # no gain or factor of this controller is near it; its ranges and velocities stay finite
 
 
 @dataclass(frozen=True)
@@ -104,6 +105,9 @@ def parse_bounds(cfg: Mapping) -> np.ndarray:
         hi = number({"hi": pair[1]}, "hi", f"bounds.{name}")
         if lo > hi:
             raise ValueError(f"bounds.{name}: lo = {lo:g} is above hi = {hi:g}")
+        if max(abs(lo), abs(hi)) > BOUND_LIMIT:
+            raise ValueError(f"bounds.{name}: expected bounds within +-{BOUND_LIMIT:g} (their range must stay a finite "
+                             f"number), got [{lo:g}, {hi:g}]")
         bounds[row] = lo, hi
     return bounds
 

@@ -7,7 +7,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from fpid.names import METRIC_NAMES
-from fpid.settings.values import choice, number
+from fpid.settings.values import boolean, choice, number
 from fpid.settings.values import section as subsection
 
 CONSTRAINT_RULES = ("penalty", "feasibility_first")
@@ -49,7 +49,7 @@ def pso_options(section: Mapping) -> PsoOptions:
         c2=number(section, "c2", "optimizer", minimum=0.0),
         velocity_clamp=number(section, "velocity_clamp", "optimizer", above=0.0),
         bounds_policy=choice(section, "bounds_policy", ("clip", "reflect"), "clip"),
-        include_baseline=bool(section.get("include_baseline", True)),
+        include_baseline=boolean(section, "include_baseline", "optimizer", True),
         topology=choice(section, "topology", TOPOLOGIES, "global"),
         restart_patience=None if patience is None else _count(section, "restart_patience"),
     )
@@ -70,7 +70,7 @@ def population_options(section: Mapping) -> PopulationOptions:
     """Validated DE or GA options."""
     return PopulationOptions(
         pop_size=_count(section, "pop_size", minimum=4),
-        include_baseline=bool(section.get("include_baseline", True)),
+        include_baseline=boolean(section, "include_baseline", "optimizer", True),
         variant=str(section.get("variant", "DE/rand/1/bin")),
         crossover=number(section, "crossover", "optimizer", minimum=0.0, default=0.9),
         weight=number(section, "weight", "optimizer", minimum=0.0, default=0.8),
@@ -94,7 +94,7 @@ def cmaes_options(section: Mapping) -> CmaesOptions:
         sigma=number(section, "sigma", "optimizer", above=0.0),
         popsize=None if popsize is None else _count(section, "popsize", minimum=2),
         restarts=_count(section, "restarts", minimum=0, default=0),
-        include_baseline=bool(section.get("include_baseline", True)),
+        include_baseline=boolean(section, "include_baseline", "optimizer", True),
     )
 
 
@@ -118,11 +118,11 @@ def tpe_options(section: Mapping) -> TpeOptions:
     return TpeOptions(
         batch_size=_count(section, "batch_size"),
         startup_trials=_count(section, "startup_trials", minimum=0),
-        multivariate=bool(section.get("multivariate", True)),
-        constant_liar=bool(section.get("constant_liar", True)),
+        multivariate=boolean(section, "multivariate", "optimizer", True),
+        constant_liar=boolean(section, "constant_liar", "optimizer", True),
         storage=None if storage is None else str(storage),
         study_name=None if study is None else str(study),
-        include_baseline=bool(section.get("include_baseline", True)),
+        include_baseline=boolean(section, "include_baseline", "optimizer", True),
     )
 
 
@@ -137,7 +137,7 @@ class RandomOptions:
 def random_options(section: Mapping) -> RandomOptions:
     """Validated random-search options."""
     return RandomOptions(batch_size=_count(section, "batch_size"),
-                         include_baseline=bool(section.get("include_baseline", True)))
+                         include_baseline=boolean(section, "include_baseline", "optimizer", True))
 
 
 @dataclass(frozen=True)
@@ -157,7 +157,7 @@ def pareto_options(section: Mapping) -> ParetoOptions:
         raise ValueError(f"optimizer.objectives: expected 2 or 3 distinct of {', '.join(METRIC_NAMES)}, "
                          f"got {list(objectives)}")
     return ParetoOptions(pop_size=_count(section, "pop_size", minimum=4), objectives=objectives,
-                         include_baseline=bool(section.get("include_baseline", True)))
+                         include_baseline=boolean(section, "include_baseline", "optimizer", True))
 
 
 PARSERS = {"pso": pso_options, "de": population_options, "ga": population_options, "cmaes": cmaes_options,

@@ -7,7 +7,7 @@ import numpy as np
 
 from fpid.model.plant import check_transfer_function, deviate
 from fpid.names import PARAMETER_NAMES
-from fpid.settings.values import number, section
+from fpid.settings.values import boolean, number, section
 
 SETTLING_SHARE = 0.2  # the final command must hold over at least this share of the simulation
 ANTI_WINDUP = ("conditional", "back_calculation")
@@ -62,7 +62,7 @@ class ControllerSettings:
             output_scales=scales,
             u_max=number(values, "u_max", "controller", above=0.0),
             derivative_filter=number(values, "derivative_filter", "controller", minimum=0.0),
-            derivative_kick=bool(values.get("derivative_kick", False)),
+            derivative_kick=boolean(values, "derivative_kick", "controller", False),
             anti_windup=anti_windup,
             tracking_time=number(values, "tracking_time", "controller", above=0.0, default=1.0),
             **optional,
@@ -105,8 +105,10 @@ class SimSettings:
                 raise ValueError(f"sim.staircase[{index}]: expected [time_s, depth_m], got {stage!r}")
             time = number({"t": stage[0]}, "t", f"sim.staircase[{index}]", minimum=0.0)
             depth = number({"d": stage[1]}, "d", f"sim.staircase[{index}]")
+            if staircase and time <= staircase[-1][0]:
+                raise ValueError(f"sim.staircase[{index}]: its time {time:g} s must come after the stage before it "
+                                 f"({staircase[-1][0]:g} s); list the stages in order, each time once")
             staircase.append((time, depth))
-        staircase.sort()
         if staircase and staircase[-1][1] == 0.0:
             raise ValueError("sim.staircase: the final depth must be non-zero")
         last_change = staircase[-1][0] if staircase else step_time

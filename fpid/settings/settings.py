@@ -6,9 +6,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fpid.settings.fitness import FitnessSettings, parse_bounds
+from fpid.settings.known import APP_KEYS, Recorder, unknown_key_error
 from fpid.settings.options import OptimizerSettings
 from fpid.settings.sections import ControllerSettings, PlantSettings, SimSettings
-from fpid.settings.values import number, plain
+from fpid.settings.values import boolean, number, plain
 
 SAMPLE_ARRAYS = 3  # command, disturbance and noise: per sample, in the parent and in every worker
 TRACE_ARRAYS = 2 * 9 * 3  # three controllers' traces of nine fields, as arrays and as DataFrames
@@ -50,7 +51,7 @@ class Settings:
         """Validate a composed config (DictConfig or mapping); raises ValueError naming the key."""
         if isinstance(cfg, Settings):
             return cfg
-        cfg = plain(cfg)
+        cfg = Recorder(plain(cfg))  # notes every key read, so that any other key is refused
         settings = cls(
             plant=PlantSettings.parse(cfg),
             controller=ControllerSettings.parse(cfg),
@@ -62,4 +63,10 @@ class Settings:
             workers=number(cfg, "workers", "", minimum=1, integer=True, default=1),
         )
         check_memory(settings.sim, settings.workers, cfg.get("memory_limit_gb"))
+        for key in APP_KEYS[1:]:
+            boolean(cfg, key, "", key not in ("resume", "overwrite", "debug"))
+        cfg.get(APP_KEYS[0])
+        unread = cfg.unread()
+        if unread:
+            raise unknown_key_error(unread, sorted(cfg.read))
         return settings

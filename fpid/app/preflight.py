@@ -1,11 +1,14 @@
-"""Before Hydra writes anything: refuse a folder that cannot be made, is in use, or holds results unless asked."""
+"""Before Hydra runs: refuse bad flags, an experiment file that is not a mapping, a folder in use or holding results."""
 
 import os
 import shutil
 import tempfile
 from pathlib import Path
 
+import yaml
+
 from fpid.app.sweep_resume import hydra_files
+from fpid.settings.location import CONFIG_DIR
 from fpid.settings.renamed import split_override
 from fpid.store.provenance import lock_owner
 
@@ -95,3 +98,37 @@ def check_folder(argv: list[str]) -> str | None:
     kind = "sweep" if multirun else "run"
     return (f"{key}={folder}: holds a previous {kind}'s results; add resume=true to continue it, overwrite=true to "
             f"replace it, or give another {key}")
+
+
+def config_dirs(argv: list[str]) -> list[Path]:
+    """Where Hydra looks for config groups: --config-dir / -cd folders first, then the project's conf/."""
+    found = []
+    for index, text in enumerate(argv):
+        for option in ("--config-dir", "-cd"):
+            if text == option and index + 1 < len(argv):
+                found.append(Path(argv[index + 1]))
+            elif text.startswith(option + "="):
+                found.append(Path(text.split("=", 1)[1]))
+    return [*found, CONFIG_DIR]
+
+
+def check_experiment(argv: list[str]) -> str | None:
+    """None unless +experiment=NAME's file is not valid YAML, is empty, or holds something other than a mapping."""
+    names = [name for key, value in map(split_override, argv) if key == "experiment" for name in value.split(",")]
+    for name in names:
+        path = next((folder / "experiment" / f"{name}.yaml" for folder in config_dirs(argv)
+                     if (folder / "experiment" / f"{name}.yaml").is_file()), None)
+        if path is None:
+            continue  # Hydra names the choices it has
+        try:
+            content = yaml.safe_load(path.read_text())
+        except yaml.YAMLError as error:
+            where = getattr(error, "problem_mark", None)
+            line = f" at line {where.line + 1}, column {where.column + 1}" if where else ""
+            return f"+experiment={name}: {path} is not valid YAML{line} ({getattr(error, 'problem', error)})"
+        if content is None:
+            return f"+experiment={name}: {path} is empty; an experiment file is a mapping of the keys it changes"
+        if not isinstance(content, dict):
+            return (f"+experiment={name}: {path} holds a {type(content).__name__}, not a mapping of keys "
+                    "(start it with `# @package _global_` and list keys such as `sim: {step: 2}`)")
+    return None
