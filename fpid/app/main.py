@@ -2,6 +2,7 @@
 
 import atexit
 import logging
+import multiprocessing
 import os
 import re
 import shutil
@@ -16,8 +17,9 @@ from hydra.errors import HydraException
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from fpid.app import sweep_resume
+from fpid.app import sweep_resume, sweep_signals
 from fpid.app.preflight import FOUND, check_experiment, check_folder
+from fpid.processes import die_with_parent
 from fpid.settings.digest import check_same_settings
 from fpid.settings.known import unknown_key_error
 from fpid.settings.location import CONFIG_DIR
@@ -133,6 +135,8 @@ def main(cfg: DictConfig) -> None:
     overrides = list(hydra_config.overrides.task)
     sweep_dir = Path(hydra_config.sweep.dir) if hydra_config.mode == RunMode.MULTIRUN else None
     previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    if multiprocessing.parent_process() is not None:  # a job in a launcher's worker (loky): end with the sweep
+        die_with_parent(os.getppid())
     record = None
     try:
         settings = Settings.parse(cfg)
@@ -163,11 +167,13 @@ def main(cfg: DictConfig) -> None:
         sys.exit(2)
     except WorkerError as error:
         say(directory, f"fpid: error: {error}; resume with hydra.run.dir={directory} resume=true", sys.stderr)
-        _end(record, "failed", directory, resume=True)
+        _end(record, "failed", directory, keep=True)
         sys.exit(1)
     except (Interrupted, KeyboardInterrupt) as error:
         say(directory, f"\nfpid: {interrupt_message(directory, str(error) or 'SIGINT', sweep_dir)}", sys.stderr)
         _end(record, "interrupted", directory, resume or (directory / CHECKPOINT).is_file())
+        if multiprocessing.parent_process() is not None:  # a launcher's worker: it must not take the next job
+            end_without_teardown(130)
         sys.exit(130)
     finally:
         for sig, handler in previous.items():
@@ -191,6 +197,9 @@ def entry() -> None:
         status = leaving.code if isinstance(leaving.code, int) else (0 if leaving.code is None else 1)
         if isinstance(leaving.code, str):
             print(leaving.code, file=sys.stderr)
+    except sweep_signals.SweepInterrupted as interrupt:  # a sweep's parent: its jobs stopped, their checkpoints kept
+        print(f"\nfpid: {interrupt.message()}", file=sys.stderr)
+        status = 130
     except KeyboardInterrupt:  # between a sweep's jobs, outside any run's own handler
         print("\nfpid: interrupted between jobs; repeat the same command with resume=true (and the same "
               "hydra.sweep.dir) to go on", file=sys.stderr)

@@ -9,6 +9,7 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from fpid.app import sweep_signals
 from fpid.app.sweep_resume import take_snapshot
 from fpid.settings.settings import Settings
 
@@ -48,3 +49,4 @@ class ValidateSweep(Callback):
         if config.get("resume", False):
             kept = take_snapshot(Path(config.hydra.sweep.dir))
             print(f"fpid: resuming the sweep in {config.hydra.sweep.dir}: {kept} complete jobs are skipped")
+        sweep_signals.install(Path(config.hydra.sweep.dir))

@@ -12,7 +12,8 @@ import numpy as np
 from fpid.processes import die_with_parent
 
 HANG_FACTOR = 20.0  # a chunk that takes this many times its expected time is hung
-HANG_FLOOR = 10.0  # s: never declare a chunk hung sooner than this
+HANG_FLOOR = 30.0  # s: never declare a chunk hung sooner than this (a loaded machine, a cold cache)
+WARM_UP = 56  # particles a new worker evaluates first: blocks of 32, 16 and 8, so every kernel width is loaded
 PIECE_STEPS = 2e7  # particle-steps per kernel call in this process, so that a signal is seen within ~0.5 s
 
 
@@ -25,10 +26,11 @@ def _serve(problem, connection, parent: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's job
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # the parent stops a worker at once with SIGTERM
     die_with_parent(parent)
-    problem.raw_metrics(problem.baseline)  # compiled or loaded from numba's cache
+    block = np.tile(problem.baseline, (WARM_UP, 1))
+    problem.raw_metrics(block)  # every kernel width compiled or loaded from numba's cache, before any time limit
     started = time.perf_counter()
-    problem.raw_metrics(problem.baseline)
-    connection.send(time.perf_counter() - started)  # ready, and how long one particle took
+    problem.raw_metrics(block)
+    connection.send((time.perf_counter() - started) / WARM_UP)  # ready, and the seconds a particle took
     while True:
         X = connection.recv()
         if X is None:
@@ -93,13 +95,13 @@ class WorkerPool:
         return Worker(self.problem, self.context)
 
     def _ready(self, worker: Worker) -> None:
-        """Wait for a new worker's timing of one particle; WorkerError if it dies first."""
+        """Wait for a new worker's timing of a particle (no time limit: it may be compiling); WorkerError if it dies."""
         try:
             seconds = worker.connection.recv()
         except (EOFError, OSError):
             self.terminate()
             raise WorkerError("a worker died while starting (out of memory?)") from None
-        speed = seconds / self._steps(1)  # one particle costs a block of 8: an upper bound of the speed in a batch
+        speed = seconds / self._steps(1)
         self.step_seconds = speed if self.step_seconds is None else max(self.step_seconds, speed)
 
     def __call__(self, X: np.ndarray) -> np.ndarray:

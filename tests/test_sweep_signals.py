@@ -1,0 +1,81 @@
+"""A joblib sweep's parent: SIGINT or SIGTERM stops its workers at once with the resume line; SIGKILL orphans none."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.e2e
+
+
+def descendants(pid: int) -> set[int]:
+    """Every living process below pid, from /proc."""
+    parents = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if fields[0] != "Z":
+                parents[int(entry.name)] = int(fields[1])
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {child for child, parent in parents.items() if parent in frontier} - found
+        found |= frontier
+    return found
+
+
+def alive(pid: int) -> bool:
+    """True while pid exists and is not a zombie."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
+
+
+def joblib_sweep(directory: Path) -> tuple[subprocess.Popen, set[int]]:
+    """A 4-job joblib sweep of long runs, started; returned once its first jobs have checkpoints, with its processes."""
+    command = [sys.executable, "-m", "fpid.run", "-m", "+experiment=paper", "seed=range(0,4)", "optimizer.budget=90000",
+               "optimizer.swarm_size=30", "figures=false", "traces=false", "progress=false", "workers=1",
+               "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={directory}"]
+    process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    start = time.monotonic()
+    while len(list(directory.glob("*/checkpoint.json"))) < 2:
+        assert process.poll() is None and time.monotonic() - start < 180
+        time.sleep(0.05)
+    return process, descendants(process.pid)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_to_the_parent_stops_the_sweep_within_two_seconds(tmp_path, signum):
+    directory = tmp_path / "sweep"
+    process, processes = joblib_sweep(directory)
+    started = time.monotonic()
+    process.send_signal(signum)
+    process.wait(timeout=60)
+    took = time.monotonic() - started
+    stderr = process.stderr.read()
+    assert process.returncode == 130 and took < 3.0, (took, stderr[-2000:])  # 2 s the target; margin for load
+    assert f"sweep interrupted ({signal.Signals(signum).name}); repeat the same multirun command with " \
+           f"hydra.sweep.dir={directory} resume=true" in stderr
+    time.sleep(5.0)
+    assert not [pid for pid in processes if alive(pid)]
+    statuses = [json.loads(path.read_text())["status"] for path in sorted(directory.glob("*/run.json"))]
+    assert statuses == ["interrupted", "interrupted"]
+
+
+def test_the_workers_of_a_killed_parent_exit(tmp_path):
+    """SIGKILL: no handler runs in the parent; the jobs' workers die with it (Linux parent-death signal)."""
+    process, processes = joblib_sweep(tmp_path / "sweep")
+    process.kill()
+    process.wait(timeout=60)
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline and any(alive(pid) for pid in processes):
+        time.sleep(0.1)
+    assert not [pid for pid in processes if alive(pid)]
