@@ -1,10 +1,16 @@
 """The fuzzy layer's figures: drawn once per version of the code that draws them, then read back."""
 
+import os
+import signal
+
 import matplotlib
+import numpy as np
+import pandas as pd
 import pytest
 
 from fpid.store import figures
-from fpid.store.files import RunWriteError
+from fpid.store.drawing import FigureWorker
+from fpid.store.files import RunFileError, RunWriteError
 
 
 def test_fuzzy_layer_figures_are_drawn_once_and_read_back(tmp_path, monkeypatch):
@@ -51,3 +57,15 @@ def test_no_home_directory_means_no_cache(monkeypatch):
     monkeypatch.setattr(figures.Path, "home", homeless)
     assert figures.figure_cache() is None
     assert set(figures.fuzzy_layer_png()) == {"membership.png", "surfaces.png"}
+
+
+def test_a_figure_child_killed_by_a_signal_is_one_error_without_a_traceback(tmp_path, capfd):
+    """SIGTERM to the process group while the figures are drawn: the sending thread must not print a traceback."""
+    worker = FigureWorker(tmp_path)
+    os.kill(worker.process.pid, signal.SIGTERM)
+    worker.process.join(timeout=30)
+    trace = pd.DataFrame(np.zeros((200_000, 9)), columns=list("trzeuckid"))  # more than a pipe holds
+    worker.draw({"pso_fuzzy_pid": trace}, pd.DataFrame({"J": [1.0]}), 200.0)
+    with pytest.raises(RunFileError, match="the child drawing them was stopped by SIGTERM"):
+        worker.finish()
+    assert "Traceback" not in capfd.readouterr().err

@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -142,3 +143,41 @@ def test_the_optimizer_study_report(tmp_path):
     for name in ("optimizers.parquet", "report.md", "ecdf.png", "best_j.png", "basins.png"):
         assert (out / name).is_file(), name
     assert f"J* = {star:.6f}" in (out / "report.md").read_text()
+
+
+@pytest.mark.e2e
+def test_the_trials_a_killed_process_left_running_are_failed_by_the_next_process_of_the_study(tmp_path):
+    """On this host a later process of the study (the killed run resumed, or any other) sees the owner is gone."""
+    url = f"sqlite:///{tmp_path / 'study.db'}"
+
+    def command(budget: int, folder: str) -> list[str]:
+        return [sys.executable, "-m", "fpid.run", "+experiment=paper", "optimizer=tpe", f"optimizer.budget={budget}",
+                "optimizer.batch_size=15", f"optimizer.storage={url}", "optimizer.study_name=shared",
+                "sim.duration=20", "workers=1", "progress=false", "figures=false", "traces=false",
+                f"hydra.run.dir={tmp_path / folder}"]
+
+    process = subprocess.Popen(command(3000, "killed"), cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                               text=True)
+    running = optuna.trial.TrialState.RUNNING
+    deadline = time.monotonic() + 120
+    while True:
+        assert time.monotonic() < deadline and process.poll() is None
+        try:
+            trials = optuna.load_study(study_name="shared", storage=url).get_trials(states=(running,))
+        except Exception:  # the study's tables are not there yet
+            trials = []
+        if len(trials) == 15 and all("fpid_owner" in trial.user_attrs for trial in trials):
+            break
+        time.sleep(0.05)
+    process.kill()
+    process.wait(timeout=60)
+    orphans = {trial.number for trial in optuna.load_study(study_name="shared", storage=url).get_trials(
+        states=(running,))}
+    assert orphans  # the killed process was evaluating a batch (some of it may have been told)
+    resumed = subprocess.run(command(15, "next"), cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert f"{len(orphans)} trials of study shared were left running by a process that is gone: marked failed" \
+        in resumed.stderr
+    study = optuna.load_study(study_name="shared", storage=url)
+    assert not study.get_trials(states=(running,))
+    assert {trial.number for trial in study.get_trials(states=(optuna.trial.TrialState.FAIL,))} == orphans

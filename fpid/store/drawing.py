@@ -51,9 +51,13 @@ class FigureWorker:
         self.sending.start()  # the child may still be rendering: do not wait for it to read
 
     def _send(self, payload) -> None:
-        """Pickle the result into the pipe, then close it."""
-        self.sender.send(payload)
-        self.sender.close()
+        """Pickle the result into the pipe, then close it; a child already gone (a signal to the group) is finish's."""
+        try:
+            self.sender.send(payload)
+        except (BrokenPipeError, ConnectionResetError):
+            pass
+        finally:
+            self.sender.close()
 
     def finish(self) -> None:
         """Wait for the figures; RunFileError when the child failed (its traceback is on stderr)."""
@@ -61,9 +65,13 @@ class FigureWorker:
             return
         self.sending.join()
         self.process.join()
-        if self.process.exitcode != 0:
+        code = self.process.exitcode
+        if code is not None and code < 0:
+            raise RunFileError(f"{self.directory / 'figures'}: the child drawing them was stopped by "
+                               f"{signal.Signals(-code).name}")
+        if code != 0:
             raise RunFileError(f"{self.directory / 'figures'}: drawing failed in the child process (exit code "
-                               f"{self.process.exitcode}; its traceback is above)")
+                               f"{code}; its traceback is above)")
 
     def cancel(self) -> None:
         """Stop the child without writing anything."""

@@ -1,11 +1,17 @@
 """Optuna's TPE through Study.ask/tell; an RDB storage lets several processes share one study."""
 
+import os
+import socket
+import sys
 import time
 
 import numpy as np
 
 from fpid.settings.digest import settings_digest
+from fpid.store.provenance import process_start
 from fpid.tuning.optimizers.base import library_seed
+
+OWNER = "fpid_owner"  # a trial's user attribute in a shared storage: "host pid start" of the process evaluating it
 
 
 def open_storage(url: str | None, attempts: int = 20):
@@ -23,6 +29,30 @@ def open_storage(url: str | None, attempts: int = 20):
             if attempt == attempts - 1:
                 raise
             time.sleep(0.1 * (attempt + 1))
+
+
+def owner() -> str:
+    """This process as a trial's owner: host, pid and start time."""
+    return f"{socket.gethostname()} {os.getpid()} {process_start(os.getpid())}"
+
+
+def fail_orphans(study) -> int:
+    """Mark FAIL the RUNNING trials whose owner, a process of this host, is gone; how many.
+
+    A killed process leaves its asked trials RUNNING, which a constant liar counts as pending for ever.
+    Trials owned on another host are left alone: their process cannot be seen from here.
+    """
+    import optuna
+
+    failed = 0
+    for trial in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        host, pid, started = (str(trial.user_attrs.get(OWNER, "")).split() + [None, None, None])[:3]
+        if host != socket.gethostname() or not str(pid).isdigit():
+            continue
+        if str(process_start(int(pid))) != started:
+            study.tell(trial.number, state=optuna.trial.TrialState.FAIL)
+            failed += 1
+    return failed
 
 
 def _violation(trial) -> tuple[float]:
@@ -50,14 +80,23 @@ class TreeParzen:
                                          direction="minimize", load_if_exists=True)
         self.distributions = {key: optuna.distributions.FloatDistribution(float(lo), float(hi))
                               for key, (lo, hi) in zip(self.names, problem.bounds)}
+        if not self.replayable:
+            failed = fail_orphans(self.study)
+            if failed:
+                print(f"fpid: {failed} trials of study {name} were left running by a process that is gone: marked "
+                      "failed", file=sys.stderr)
         if o.include_baseline and not self.study.trials:
             lower, upper = problem.bounds.T
             self.study.enqueue_trial(dict(zip(self.names, map(float, np.clip(problem.baseline, lower, upper)))))
         self.trials = []
+        self.owner = owner()
 
     def ask(self) -> np.ndarray:
         """batch_size new trials' parameters (n, 6)."""
         self.trials = [self.study.ask(self.distributions) for _ in range(self.batch)]
+        if not self.replayable:  # in a shared storage: whose trials they are, should this process die
+            for trial in self.trials:
+                trial.set_user_attr(OWNER, self.owner)
         return np.array([[trial.params[key] for key in self.names] for trial in self.trials], dtype=float)
 
     def tell(self, scored) -> None:
