@@ -120,7 +120,7 @@ def test_ctrl_c_stops_the_waiting_parent_within_two_seconds_and_cancels_its_jobs
     _, stderr = parent.communicate(timeout=60)
     took = time.monotonic() - started
     assert parent.returncode == 130 and took < 2.0, (took, stderr[-3000:])
-    assert f"sweep interrupted (SIGINT)" in stderr and f"hydra.sweep.dir={directory} resume=true" in stderr
+    assert "sweep interrupted (SIGINT)" in stderr and f"hydra.sweep.dir={directory} resume=true" in stderr
     wait_for(lambda: not queue(), 60, "the sweep's jobs to leave the queue")
     wait_for(lambda: status(directory, 0) == "interrupted", 60, "job 0 to record its interruption")
 

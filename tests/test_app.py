@@ -103,9 +103,11 @@ def test_run_json_says_which_code_made_the_run(run_dir):
 def test_a_second_process_in_one_run_folder_is_refused_and_a_dead_ones_lock_taken_over(tmp_path):
     import os
 
+    from fpid.store.provenance import process_start
+
     directory = tmp_path / "locked"
     directory.mkdir()
-    (directory / "run.lock").write_text(str(os.getpid()))  # a live owner: this test process
+    (directory / "run.lock").write_text(f"{os.getpid()} {process_start(os.getpid())}")  # a live owner: this test
     refused = run_app("+experiment=paper", *SMALL, f"hydra.run.dir={directory}", check=False)
     assert refused.returncode == 2 and "another fpid process" in refused.stderr
     gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)

@@ -1,6 +1,7 @@
 """One run's work: build the problem, tune, compare the controllers and write every run file."""
 
 import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -8,10 +9,11 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig
 
-from fpid.names import KU, NOMINAL, STABLE, TS
+from fpid.names import CONTROLLERS, KU, NOMINAL, STABLE, TS
 from fpid.problem import pareto, robust
 from fpid.problem.problem import Problem
 from fpid.settings.compose import group_option, nominal_config
+from fpid.settings.memory import check_disk
 from fpid.settings.options import MULTI_OBJECTIVE
 from fpid.store.checkpoint import checkpoint_size
 from fpid.store.drawing import FigureWorker
@@ -106,6 +108,9 @@ def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     directory = Path(directory)
     problem = Problem(cfg)
     resume = bool(cfg.get("resume", False))
+    if cfg.get("traces", True):
+        controllers = len(CONTROLLERS) + bool(problem.scenario_index)  # a robust run adds its nominal twin
+        check_disk(problem.settings.sim.samples, controllers, shutil.disk_usage(directory).free, directory)
     warn_about(problem, directory)
     drawing = FigureWorker(directory) if cfg.get("figures", True) else None  # forks before the pool does
     try:

@@ -1,36 +1,15 @@
 """Settings: everything one run needs, parsed from a composed config and validated before any work starts."""
 
-import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from fpid.settings.fitness import FitnessSettings, parse_bounds
 from fpid.settings.known import APP_KEYS, Recorder, unknown_key_error
+from fpid.settings.memory import check_memory
 from fpid.settings.options import OptimizerSettings
 from fpid.settings.sections import ControllerSettings, PlantSettings, SimSettings
 from fpid.settings.values import boolean, number, plain
-
-SAMPLE_ARRAYS = 3  # command, disturbance and noise: per sample, in the parent and in every worker
-TRACE_ARRAYS = 2 * 9 * 3  # three controllers' traces of nine fields, as arrays and as DataFrames
-
-
-def memory_estimate(sim: SimSettings, workers: int) -> float:
-    """Bytes a run holds at once for its sampled signals and traces."""
-    return sim.samples * 8.0 * (SAMPLE_ARRAYS * (workers + 1) + TRACE_ARRAYS)
-
-
-def check_memory(sim: SimSettings, workers: int, limit_gb) -> None:
-    """ValueError naming sim.duration / sim.dt when the estimate exceeds memory_limit_gb (null: half the RAM)."""
-    if limit_gb is None:
-        limit = 0.5 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    else:
-        limit = number({"limit": limit_gb}, "limit", "memory_limit_gb", above=0.0) * 1e9
-    estimate = memory_estimate(sim, workers)
-    if estimate > limit:
-        raise ValueError(f"sim.duration / sim.dt: {sim.samples:,} samples need about {estimate / 1e9:.3g} GB with "
-                         f"{workers} workers, above the limit of {limit / 1e9:.3g} GB; shorten sim.duration, widen "
-                         "sim.dt, or raise memory_limit_gb on purpose")
 
 
 @dataclass(frozen=True)
@@ -62,10 +41,10 @@ class Settings:
             seed=number(cfg, "seed", "", minimum=0, integer=True, default=0),
             workers=number(cfg, "workers", "", minimum=1, integer=True, default=1),
         )
-        check_memory(settings.sim, settings.workers, cfg.get("memory_limit_gb"))
-        for key in APP_KEYS[1:]:
-            boolean(cfg, key, "", key not in ("resume", "overwrite", "debug"))
+        flags = {key: boolean(cfg, key, "", key not in ("resume", "overwrite", "debug")) for key in APP_KEYS[1:]}
         cfg.get(APP_KEYS[0])
+        check_memory(settings.sim.samples, 1 + len(settings.fitness.scenarios), settings.workers,
+                     settings.optimizer.budget, flags["figures"], flags["traces"], cfg.get("memory_limit_gb"))
         unread = cfg.unread()
         if unread:
             raise unknown_key_error(unread, sorted(cfg.read))

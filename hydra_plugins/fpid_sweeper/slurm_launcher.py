@@ -19,6 +19,7 @@ from pathlib import Path
 
 try:
     from hydra.core.config_store import ConfigStore
+
     from hydra_plugins.hydra_submitit_launcher.config import SlurmQueueConf
     from hydra_plugins.hydra_submitit_launcher.submitit_launcher import SlurmLauncher
 except ImportError:  # the cluster extra is not installed: no SLURM launcher
