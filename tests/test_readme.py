@@ -95,3 +95,13 @@ def test_the_store_is_reachable_after_a_plain_import_fpid():
     result = subprocess.run([sys.executable, "-c", "import fpid; print(fpid.store.read_run.__module__)"],
                             capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "fpid.store.tables"
+
+
+def test_the_layout_names_every_module():
+    """The README's Layout tree lists each module of fpid (by file name) and each subpackage."""
+    layout = (ROOT / "README.md").read_text().split("\n## Layout\n", 1)[1].split("\n## ", 1)[0]
+    missing = [str(path.relative_to(ROOT)) for path in sorted((ROOT / "fpid").rglob("*.py"))
+               if path.name != "__init__.py" and path.name not in layout]
+    missing += [f"fpid/{path.name}/" for path in (ROOT / "fpid").iterdir()
+                if (path / "__init__.py").is_file() and f"{path.name}/" not in layout]
+    assert missing == []
