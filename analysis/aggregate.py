@@ -23,11 +23,12 @@ from fpid import store
 from fpid.names import METRIC_COLUMNS, METRIC_NAMES
 from fpid.paper import PAPER
 from fpid.settings.settings import Settings
-from fpid.store.figures import UNITS, save
+from fpid.store.figures import LABELS, UNITS, save
 from fpid.store.files import RunFileError
 from fpid.store.report import paper_condition
 
 DEFAULT = "(not set)"  # the label of a swept key a run did not override
+WRITTEN = ("aggregate.parquet", "metrics_across_runs.png", "convergence_band.png", "report.md")  # into SWEEP_DIR
 IGNORED_KEYS = ("seed", "resume", "overwrite", "workers", "progress", "debug", "figures", "traces")  # change no result
 
 
@@ -50,19 +51,25 @@ def collect(sweep_dir) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
     long_rows, curves = [], []
     for index, (run, pairs) in enumerate(zip(runs, overrides)):
         labels = {key: values[key][index] for key in swept}
+        key = run_key(Path(sweep_dir), run)
         seed = parse_value(pairs.get("seed", "0"))
         comparable = is_paper_condition(run)
         metrics = store.read_table(run / "metrics.parquet")
         for row in metrics.itertuples(index=False):
             for metric in [name for name in METRIC_NAMES + ("J", "stable") if name in metrics.columns]:
-                long_rows.append({**labels, "run": run.name, "seed": seed, "controller": row.controller,
+                long_rows.append({**labels, "run": key, "seed": seed, "controller": row.controller,
                                   "metric": metric, "value": float(getattr(row, metric)),
                                   "paper_condition": comparable})
         history = store.read_table(run / "history.parquet")
         best = history.J.cummin().to_numpy()
-        curves.append(pd.DataFrame({**labels, "run": str(run), "evaluation": np.arange(1, best.size + 1),
+        curves.append(pd.DataFrame({**labels, "run": key, "evaluation": np.arange(1, best.size + 1),
                                     "best_J": best}))
     return pd.DataFrame(long_rows), pd.concat(curves, ignore_index=True), swept
+
+
+def run_key(root: Path, run: Path) -> str:
+    """A run's name in the tables: its path below the root, unique across sweeps ('0' of two sweeps is not)."""
+    return str(run.relative_to(root)) if run != root else run.name
 
 
 def is_paper_condition(run: Path) -> bool:
@@ -83,42 +90,97 @@ def summarise(long: pd.DataFrame, swept: list[str]) -> pd.DataFrame:
     return table[["controller", "metric", "mean", "std", "min", "max", "n"] + swept]
 
 
-def condition_labels(frame: pd.DataFrame, swept: list[str]) -> pd.Series:
-    """One label per row naming its swept values ('all runs' when nothing is swept)."""
+def condition_labels(frame: pd.DataFrame, swept: list[str], short: bool = False) -> pd.Series:
+    """One label per row naming its swept values ('all runs' when nothing is swept); short: keys' last parts."""
     if not swept:
         return pd.Series("all runs", index=frame.index)
-    return frame[swept].astype(str).apply(lambda row: ", ".join(f"{k}={v}" for k, v in zip(swept, row)), axis=1)
+    names = [key.rsplit(".", 1)[-1] if short else key for key in swept]
+    return frame[swept].astype(str).apply(lambda row: ", ".join(f"{k}={v}" for k, v in zip(names, row)), axis=1)
+
+
+ROWS_PER_CONDITION = 4  # up to this many conditions a row of panels each; beyond, one panel per metric
+
+
+def unstable_runs(long: pd.DataFrame) -> set:
+    """(run, controller) pairs whose response was not stable (run: the path below the root, unique)."""
+    verdicts = long[(long.metric == "stable") & (long.value == 0.0)]
+    return set(zip(verdicts.run, verdicts.controller))
+
+
+def runs_label(count: int) -> str:
+    """'1 run', '3 runs'."""
+    return f"{count} run{'' if count == 1 else 's'}"
+
+
+def strip_points(axis, picked: pd.DataFrame, centre: float, colour: str, unstable: set, rng, label=None) -> None:
+    """One controller's values of one metric across runs at x = centre (x: not stable), the mean as a bar."""
+    values = picked.value.to_numpy()
+    bad = np.array([key in unstable for key in zip(picked.run, picked.controller)], dtype=bool)
+    x = centre + rng.uniform(-0.1, 0.1, values.size)
+    axis.scatter(x[~bad], values[~bad], s=14, alpha=0.7, color=colour, label=label)
+    if bad.any():
+        axis.scatter(x[bad], values[bad], s=24, marker="x", color="red")
+    if values.size:
+        axis.hlines(values.mean(), centre - 0.15, centre + 0.15, color="k")
 
 
 def strip_figure(long: pd.DataFrame, swept: list[str]):
-    """Each metric per controller and condition across runs (points; x: not stable), the mean (bar); never pooled."""
-    metrics = list(METRIC_COLUMNS)
+    """Each metric per controller and condition across runs (points; red x: not stable), the mean (bar); never pooled.
+
+    Up to ROWS_PER_CONDITION conditions: a row of metric panels per condition. Beyond: one panel per metric with
+    the conditions along its x axis, so that a large grid stays readable.
+    """
     long = long.assign(condition=condition_labels(long, swept))
-    verdicts = long[long.metric == "stable"]
-    unstable = set(zip(verdicts.run[verdicts.value == 0.0], verdicts.controller[verdicts.value == 0.0],
-                       verdicts.condition[verdicts.value == 0.0]))
+    unstable = unstable_runs(long)
     conditions = list(dict.fromkeys(long.condition))
     controllers = list(dict.fromkeys(long.controller))
-    rows = len(conditions)
-    figure, axes = plt.subplots(rows, len(metrics), figsize=(3.2 * len(metrics), 3.0 * rows), squeeze=False)
     rng = np.random.default_rng(0)
+    if len(conditions) > ROWS_PER_CONDITION:
+        return condition_axis_figure(long, swept, conditions, controllers, unstable, rng)
+    metrics = list(METRIC_COLUMNS)
+    figure, axes = plt.subplots(len(conditions), len(metrics), figsize=(3.2 * len(metrics), 3.0 * len(conditions)),
+                                squeeze=False)
     for r, condition in enumerate(conditions):
+        runs = long[long.condition == condition].run.nunique()
         for axis, metric in zip(axes[r], metrics):
             for index, controller in enumerate(controllers):
                 picked = long[(long.metric == metric) & (long.controller == controller) & (long.condition == condition)]
-                values = picked.value.to_numpy()
-                bad = np.array([key in unstable for key in zip(picked.run, picked.controller, picked.condition)],
-                               dtype=bool)
-                x = index + rng.uniform(-0.12, 0.12, values.size)
-                axis.scatter(x[~bad], values[~bad], s=14, alpha=0.7, color=f"C{index}")
-                axis.scatter(x[bad], values[bad], s=24, marker="x", color="red",
-                             label="not stable" if bad.any() else None)
-                if values.size:
-                    axis.hlines(values.mean(), index - 0.3, index + 0.3, color="k")
+                strip_points(axis, picked, index, f"C{index}", unstable, rng)
             axis.set_xticks(range(len(controllers)), [c.replace("_", "\n") for c in controllers], fontsize=8)
             axis.set_ylabel(UNITS[metric], fontsize=8)
             axis.grid(alpha=0.3)
-        axes[r, 0].set_title(condition, fontsize=9, loc="left")
+        axes[r, 0].set_title(f"{condition} ({runs_label(runs)})", fontsize=9, loc="left")
+    figure.suptitle("Metrics across runs: points are runs, bars their mean, red x not stable", fontsize=10)
+    figure.tight_layout()
+    return figure
+
+
+def condition_axis_figure(long: pd.DataFrame, swept: list[str], conditions: list, controllers: list, unstable: set,
+                          rng):
+    """One panel per metric, conditions along x, controllers side by side in each condition."""
+    metrics = list(METRIC_COLUMNS)
+    width = max(8.0, 0.9 * len(conditions) + 2.0)
+    figure, axes = plt.subplots(len(metrics), 1, figsize=(width, 2.1 * len(metrics) + 1.5), sharex=True)
+    offsets = np.linspace(-0.3, 0.3, len(controllers)) if len(controllers) > 1 else np.zeros(1)
+    for axis, metric in zip(axes, metrics):
+        for index, controller in enumerate(controllers):
+            for position, condition in enumerate(conditions):
+                picked = long[(long.metric == metric) & (long.controller == controller) & (long.condition == condition)]
+                label = LABELS.get(controller, controller) if position == 0 and metric == metrics[0] else None
+                strip_points(axis, picked, position + offsets[index], f"C{index}", unstable, rng, label)
+        axis.set_ylabel(UNITS[metric], fontsize=8)
+        axis.grid(alpha=0.3, axis="y")
+        for boundary in range(len(conditions) - 1):
+            axis.axvline(boundary + 0.5, color="0.6", lw=0.6)
+    runs = long.groupby("condition", sort=False).run.nunique()
+    firsts = long.drop_duplicates("condition")
+    short = dict(zip(firsts.condition, condition_labels(firsts, swept, short=True)))
+    axes[-1].set_xticks(range(len(conditions)), [f"{short[c]}\n({runs_label(runs[c])})" for c in conditions],
+                        rotation=30, ha="right", rotation_mode="anchor", fontsize=7)
+    axes[-1].set_xlabel("condition (" + ", ".join(swept) + ")", fontsize=8)
+    axes[0].legend(fontsize=8, ncol=len(controllers), loc="lower left", bbox_to_anchor=(0.0, 1.02))
+    figure.suptitle(f"Metrics across runs in {len(conditions)} conditions: points are runs, bars their mean, "
+                    "red x not stable", fontsize=10)
     figure.tight_layout()
     return figure
 
@@ -131,7 +193,7 @@ def convergence_band_figure(curves: pd.DataFrame, swept: list[str]):
         by_step = group.groupby("evaluation").best_J
         mean, low, high = by_step.mean(), by_step.min(), by_step.max()
         axis.fill_between(mean.index, low, high, alpha=0.25)
-        axis.plot(mean.index, mean, label=f"{condition} ({group.run.nunique()} runs)")
+        axis.plot(mean.index, mean, label=f"{condition} ({runs_label(group.run.nunique())})")
     axis.set(xlabel="closed-loop evaluations", ylabel="best J (eq. 7, each condition's own baseline)",
              title="Convergence: mean and min-max across runs")
     axis.grid(alpha=0.3)
@@ -180,15 +242,16 @@ def aggregate(sweep_dir) -> pd.DataFrame:
                            f"e.g. {sweep_dir.parent}; a single run's table is in its run.log")
     long, curves, swept = collect(sweep_dir)
     table = summarise(long, swept)
-    store.write_table(table, sweep_dir / "aggregate.parquet")
-    save(strip_figure(long, swept), sweep_dir / "metrics_across_runs.png")
-    save(convergence_band_figure(curves, swept), sweep_dir / "convergence_band.png")
+    table_file, strips, bands, text_file = WRITTEN
+    store.write_table(table, sweep_dir / table_file)
+    save(strip_figure(long, swept), sweep_dir / strips)
+    save(convergence_band_figure(curves, swept), sweep_dir / bands)
     if swept:
         flags = long.groupby(swept, sort=False).paper_condition.all().items()
         comparable = {key if isinstance(key, tuple) else (key,): bool(flag) for key, flag in flags}
     else:
         comparable = {(): bool(long.paper_condition.all())}
-    write_text(report(table, swept, long.run.nunique(), comparable), sweep_dir / "report.md")
+    write_text(report(table, swept, long.run.nunique(), comparable), sweep_dir / text_file)
     return table
 
 
@@ -198,7 +261,7 @@ def main(argv=None) -> None:
     parser.add_argument("sweep_dir", type=Path)
     args = parser.parse_args(argv)
     table = report_errors("analysis.aggregate", lambda: aggregate(args.sweep_dir))
-    print(f"{len(table)} rows -> {args.sweep_dir / 'aggregate.parquet'}, report.md")
+    print(f"{len(table)} rows; written to {args.sweep_dir}: {', '.join(WRITTEN)}")
 
 
 if __name__ == "__main__":

@@ -220,4 +220,4 @@ def test_aggregate_figures_never_pool_conditions(tmp_path):
     long, curves, swept = collect(tmp_path)
     assert len(strip_figure(long, swept).axes) == 2 * 5  # a row of five metrics per condition
     labels = [line.get_label() for line in convergence_band_figure(curves, swept).axes[0].get_lines()]
-    assert labels == ["sim.step=2.0 (2 runs)", "sim.step=3.0 (1 runs)"]
+    assert labels == ["sim.step=2.0 (2 runs)", "sim.step=3.0 (1 run)"]
