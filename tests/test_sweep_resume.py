@@ -60,3 +60,19 @@ def test_a_complete_job_with_other_overrides_is_refused(tmp_path):
                             timeout=120)
     assert result.returncode == 2 and "completed with the overrides" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+    assert "are skipped" not in result.stdout  # refused before the sweep says what it skips
+
+
+def test_display_flags_do_not_block_a_resume_and_the_messages_agree(tmp_path):
+    directory = tmp_path / "sweep"
+    small = ["-m", "+experiment=paper", "seed=0,1", "optimizer.budget=12", "optimizer.swarm_size=4", "progress=false",
+             "figures=false", "traces=false", "workers=1", f"hydra.sweep.dir={directory}"]
+    subprocess.run([sys.executable, "-m", "fpid.run", *small], cwd=ROOT, capture_output=True, check=True, timeout=120)
+    flags = {"progress=false": "progress=true", "figures=false": "figures=true", "traces=false": "traces=true",
+             "workers=1": "workers=2"}
+    changed = [flags.get(item, item) for item in small] + ["debug=true", "resume=true"]
+    result = subprocess.run([sys.executable, "-m", "fpid.run", *changed], cwd=ROOT, capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "2 complete jobs are skipped" in result.stdout
+    assert result.stdout.count("complete, skipped (resume)") == 2

@@ -9,7 +9,7 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from fpid.app.sweep_resume import take_snapshot
+from fpid.app.sweep_resume import check_planned, take_snapshot
 from fpid.settings.settings import Settings
 
 
@@ -39,7 +39,8 @@ class ValidateSweep(Callback):
         jobs = itertools.chain.from_iterable(BasicSweeper.split_arguments(parser.parse_overrides(task), None))
         base = OmegaConf.to_container(config, resolve=False)
         base.pop("hydra", None)
-        for number, overrides in enumerate(jobs):
+        planned = [list(overrides) for overrides in jobs]
+        for number, overrides in enumerate(planned):
             try:
                 Settings.parse(job_config(base, overrides, parser))
             except ValueError as error:
@@ -47,4 +48,9 @@ class ValidateSweep(Callback):
                 sys.exit(2)
         if config.get("resume", False):
             kept = take_snapshot(Path(config.hydra.sweep.dir))
+            try:  # refused here, before the line below says the complete jobs are skipped
+                check_planned(Path(config.hydra.sweep.dir), planned)
+            except ValueError as error:
+                print(f"fpid: error: {error}", file=sys.stderr)
+                sys.exit(2)
             print(f"fpid: resuming the sweep in {config.hydra.sweep.dir}: {kept} complete jobs are skipped")

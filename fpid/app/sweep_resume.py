@@ -11,9 +11,12 @@ from fpid.store.files import atomic_path
 SNAPSHOT = ".resume_snapshot.json"  # in the sweep dir: each complete job's .hydra files as they were
 
 
-def without_resume(overrides) -> list[str]:
-    """Overrides with any resume=... left out (the one override a resumed sweep adds)."""
-    return [text for text in overrides if split_override(text)[0] != "resume"]
+NEUTRAL = ("resume", "progress", "figures", "traces", "workers", "debug")  # change how a job runs, not its result
+
+
+def result_overrides(overrides) -> list[str]:
+    """Overrides that shape a job's result: resume and the display and process flags (NEUTRAL) left out."""
+    return [text for text in overrides if split_override(text)[0].lstrip("+~") not in NEUTRAL]
 
 
 def job_status(job: Path) -> tuple[str | None, list[str]]:
@@ -39,28 +42,49 @@ def take_snapshot(sweep_dir: Path) -> int:
             continue
         files = {str(path.relative_to(job)): {"text": path.read_text(), "mtime_ns": path.stat().st_mtime_ns}
                  for path in sorted((job / ".hydra").glob("*.yaml"))}
-        jobs[job.name] = {"overrides": without_resume(overrides), "files": files}
+        jobs[job.name] = {"overrides": result_overrides(overrides), "files": files}
     with atomic_path(sweep_dir / SNAPSHOT) as temporary:
         Path(temporary).write_text(json.dumps(jobs))
     return len(jobs)
 
 
+def refusal(job: Path, completed: list[str], given) -> str | None:
+    """Why a complete job cannot be skipped under the overrides this sweep gives it (None: it can)."""
+    if completed == result_overrides(given):
+        return None
+    return (f"resume: {job} completed with the overrides {' '.join(completed)}, this sweep gives it "
+            f"{' '.join(result_overrides(given))} ({', '.join(NEUTRAL)} may differ); resume with the interrupted "
+            "sweep's command, or give another hydra.sweep.dir")
+
+
+def check_planned(sweep_dir: Path, planned: list[list[str]]) -> None:
+    """ValueError naming the first complete job whose result overrides differ from its planned ones (by job number)."""
+    for name, entry in read_snapshot(sweep_dir).items():
+        if name.isdigit() and int(name) < len(planned):
+            reason = refusal(Path(sweep_dir) / name, entry["overrides"], planned[int(name)])
+            if reason:
+                raise ValueError(reason)
+
+
+def read_snapshot(sweep_dir: Path) -> dict:
+    """The snapshot's complete jobs by folder name ({} without one)."""
+    try:
+        return json.loads((Path(sweep_dir) / SNAPSHOT).read_text())
+    except (OSError, ValueError):
+        return {}
+
+
 def skip_if_complete(job: Path, sweep_dir: Path, overrides: list[str]) -> bool:
     """True for a job the snapshot holds as complete: its .hydra files are put back as they were.
 
-    ValueError when the complete job ran with other overrides than this sweep gives it.
+    ValueError when the complete job ran with other result-shaping overrides than this sweep gives it.
     """
-    try:
-        jobs = json.loads((Path(sweep_dir) / SNAPSHOT).read_text())
-    except (OSError, ValueError):
-        return False
-    entry = jobs.get(Path(job).name)
+    entry = read_snapshot(sweep_dir).get(Path(job).name)
     if entry is None:
         return False
-    if entry["overrides"] != without_resume(overrides):
-        raise ValueError(f"resume: {job} completed with the overrides {' '.join(entry['overrides'])}, this sweep "
-                         f"gives it {' '.join(without_resume(overrides))}; resume with the interrupted sweep's "
-                         "exact command, or give another hydra.sweep.dir")
+    reason = refusal(Path(job), entry["overrides"], overrides)
+    if reason:
+        raise ValueError(reason)
     for name, saved in entry["files"].items():
         path = Path(job) / name
         path.write_text(saved["text"])
