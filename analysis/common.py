@@ -1,5 +1,6 @@
 """Finding runs, reading their configs and overrides, writing reports atomically."""
 
+import math
 import sys
 from pathlib import Path
 
@@ -69,13 +70,19 @@ def write_text(text: str, path: Path) -> None:
         Path(temporary).write_text(text)
 
 
+def cell(value) -> str:
+    """One table cell: a float to 4 significant digits, a missing value (NaN, None) as '—', else its text."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "—"
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
 def markdown_table(frame) -> str:
     """A DataFrame as a GitHub markdown table."""
     columns = [str(column) for column in frame.columns]
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for row in frame.itertuples(index=False):
-        cells = [f"{value:.4g}" if isinstance(value, float) else str(value) for value in row]
-        lines.append("| " + " | ".join(cells) + " |")
+        lines.append("| " + " | ".join(cell(value) for value in row) + " |")
     return "\n".join(lines)
 
 

@@ -1,6 +1,9 @@
 """python -m analysis.optimizers SWEEP_DIR [--reference DIR ...]: optimizers compared at equal budget."""
 
 import argparse
+import hashlib
+import json
+import sys
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -10,14 +13,30 @@ import pandas as pd
 from analysis.common import find_runs, markdown_table, report_errors, run_config, write_text
 from fpid import store
 from fpid.names import PARAMETER_NAMES
+from fpid.settings.digest import settings_record
+from fpid.settings.settings import Settings
 from fpid.store.figures import save
 
 TARGETS = (1e-2, 1e-3)  # relative gaps to J*: a run reaches J* (1 + gap)
+WRITTEN = ("optimizers.parquet", "references.parquet", "report.md", "ecdf.png", "best_j.png", "basins.png")
+
+
+def gap_text(gap: float) -> str:
+    """A relative gap as text: 1 %, 0.1 %."""
+    return f"{gap * 100:g} %"
 
 
 def target_label(gap: float) -> str:
-    """Column name of the evaluations needed to reach J* (1 + gap)."""
-    return f"evaluations to J*(1+{gap:g})"
+    """Column name of the evaluations a run needed to come within gap of J* (NaN: never)."""
+    return f"evaluations to within {gap_text(gap)} of J*"
+
+
+def problem_digest(cfg) -> str:
+    """What J* belongs to: the run's settings without optimizer, seed and workers, hashed (8 hex digits)."""
+    record = settings_record(Settings.parse(cfg))
+    for key in ("optimizer", "seed"):
+        record.pop(key)
+    return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:8]
 
 
 def run_row(run: Path) -> tuple[dict, np.ndarray]:
@@ -28,7 +47,8 @@ def run_row(run: Path) -> tuple[dict, np.ndarray]:
     feasible_J = np.where(history.feasible.to_numpy(), history.J.to_numpy(), np.inf)
     curve = np.minimum.accumulate(feasible_J)
     best = int(np.argmin(feasible_J)) if np.isfinite(curve[-1]) else int(np.argmin(history.J.to_numpy()))
-    row = {"run": str(run), "optimizer": str(history.optimizer.iloc[0]), "seed": int(cfg.seed),
+    row = {"run": str(run), "experiment": str(cfg.get("experiment_name", "default")), "problem": problem_digest(cfg),
+           "optimizer": str(history.optimizer.iloc[0]), "seed": int(cfg.seed),
            "budget": int(cfg.optimizer.budget), "evaluations": len(history), "best J": float(history.J.iloc[best]),
            "feasible": bool(history.feasible.iloc[best]),
            **{name: float(history[name].iloc[best]) for name in PARAMETER_NAMES},
@@ -63,60 +83,103 @@ def with_targets(table: pd.DataFrame, curves: dict, best: float) -> pd.DataFrame
     return table
 
 
-def ecdf_figure(study: pd.DataFrame, budget: int):
-    """Share of runs that reached each target against evaluations, one line per optimizer (COCO style)."""
-    figure, axes = plt.subplots(1, len(TARGETS), figsize=(12, 4), sharey=True)
-    grid = np.unique(np.geomspace(1, budget, 200).round())
-    for axis, gap in zip(axes, TARGETS):
-        for name, group in study.groupby("optimizer", sort=False):
-            needed = group[target_label(gap)].to_numpy()
-            share = [(np.nan_to_num(needed, nan=np.inf) <= value).mean() for value in grid]
-            axis.step(grid, share, where="post", label=f"{name} ({len(group)} runs)")
-        axis.set(xscale="log", xlabel="closed-loop evaluations", title=f"target J* (1 + {gap:g})")
-        axis.grid(alpha=0.3)
-    axes[0].set_ylabel("share of runs that reached the target")
-    axes[0].legend(fontsize=8)
+def group_label(experiment: str, budget: int, problem: str, ambiguous: bool) -> str:
+    """A comparison group's name: experiment and budget (and the problem's digest when a name is shared)."""
+    return f"{experiment}{f' [{problem}]' if ambiguous else ''}, budget {budget}"
+
+
+def judge(study: pd.DataFrame, references: pd.DataFrame) -> dict:
+    """Per problem: J*'s row and what it was judged against (the reference runs, or only the study's own runs)."""
+    stars = {}
+    for problem, runs in study.groupby("problem", sort=False):
+        long = references[(references.problem == problem) & references.feasible]
+        pool = pd.concat([runs[runs.feasible], long], ignore_index=True)
+        if pool.empty:
+            raise ValueError(f"experiment {runs.experiment.iloc[0]}: no run found a feasible point, so J* is undefined")
+        star = pool.loc[pool["best J"].idxmin()]
+        found = f"{star.optimizer} (seed {star.seed}, budget {star.budget})"
+        if long.empty:
+            source = (f"the best of these {len(runs)} runs themselves, found by {found}: no --reference run of this "
+                      "problem, so 'within' counts only say how close the runs came to the best of them")
+        else:
+            source = (f"the best of {len(long)} reference runs and these {len(runs)} runs, found by {found}")
+        stars[problem] = {"star": star, "source": source, "own": long.empty}
+    return stars
+
+
+def ecdf_figure(groups: list[tuple[str, pd.DataFrame]]):
+    """Share of runs that reached each target against evaluations, one line per optimizer, a row per group."""
+    figure, axes = plt.subplots(len(groups), len(TARGETS), figsize=(12, 4 * len(groups)), sharey=True, squeeze=False)
+    for row, (label, study) in zip(axes, groups):
+        grid = np.unique(np.geomspace(1, int(study.budget.max()), 200).round())
+        for axis, gap in zip(row, TARGETS):
+            for name, group in study.groupby("optimizer", sort=False):
+                needed = group[target_label(gap)].to_numpy()
+                share = [(np.nan_to_num(needed, nan=np.inf) <= value).mean() for value in grid]
+                axis.step(grid, share, where="post", label=f"{name} ({len(group)} runs)")
+            axis.set(xscale="log", xlabel="closed-loop evaluations", title=f"{label}: within {gap_text(gap)} of J*")
+            axis.grid(alpha=0.3)
+        row[0].set_ylabel("share of runs that reached the target")
+        row[0].legend(fontsize=8)
     figure.tight_layout()
     return figure
 
 
-def best_figure(study: pd.DataFrame, best: float):
-    """Best J of each run per optimizer, with J* and the 1e-3 target."""
-    figure, axis = plt.subplots(figsize=(8, 4))
+def best_figure(groups: list[tuple[str, pd.DataFrame]], stars: list[float]):
+    """Best J of each run per optimizer, with J* and the 0.1 % target, a panel per group."""
+    figure, axes = plt.subplots(len(groups), 1, figsize=(8, 4 * len(groups)), squeeze=False)
     rng = np.random.default_rng(0)
-    names = list(dict.fromkeys(study.optimizer))
-    for index, name in enumerate(names):
-        values = study[study.optimizer == name]["best J"].to_numpy()
-        axis.scatter(index + rng.uniform(-0.15, 0.15, values.size), values, s=14, alpha=0.7)
-    axis.axhline(best, color="k", lw=0.8, label=f"J* = {best:.5f}")
-    axis.axhline(best * (1 + 1e-3), color="k", ls="--", lw=0.8, label="J* (1 + 1e-3)")
-    axis.set_xticks(range(len(names)), names)
-    axis.set(ylabel="best J (eq. 7, dimensionless)", title="Best J per run at the study's budget")
-    axis.grid(alpha=0.3)
-    axis.legend(fontsize=8)
+    for axis, (label, study), best in zip(axes[:, 0], groups, stars):
+        names = list(dict.fromkeys(study.optimizer))
+        for index, name in enumerate(names):
+            values = study[study.optimizer == name]["best J"].to_numpy()
+            axis.scatter(index + rng.uniform(-0.15, 0.15, values.size), values, s=14, alpha=0.7)
+        axis.axhline(best, color="k", lw=0.8, label=f"J* = {best:.5f}")
+        axis.axhline(best * (1 + 1e-3), color="k", ls="--", lw=0.8, label="J* + 0.1 %")
+        axis.set_xticks(range(len(names)), names)
+        axis.set(ylabel="best J (eq. 7, dimensionless)", title=f"Best J per run: {label}")
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=8)
+    figure.tight_layout()
     return figure
 
 
-def basins_figure(study: pd.DataFrame):
-    """Each run's best Ku against its best Kp0: which basin it ended in."""
-    figure, axis = plt.subplots(figsize=(7, 4.5))
-    for name, group in study.groupby("optimizer", sort=False):
-        axis.scatter(group.kp0, group.ku, s=18, alpha=0.7, label=name)
-    axis.set(xlabel="best Kp0", ylabel="best Ku (0: plain PID)", title="Where each run ended")
-    axis.grid(alpha=0.3)
-    axis.legend(fontsize=8)
+def basins_figure(groups: list[tuple[str, pd.DataFrame]]):
+    """Each run's best Ku against its best Kp0 (which basin it ended in); runs at one point drawn side by side."""
+    figure, axes = plt.subplots(len(groups), 1, figsize=(7, 4.5 * len(groups)), squeeze=False)
+    markers = "osD^vP*X"
+    for axis, (label, study) in zip(axes[:, 0], groups):
+        names = list(dict.fromkeys(study.optimizer))
+        for index, name in enumerate(names):
+            group = study[study.optimizer == name]
+            axis.scatter(group.kp0, group.ku, s=40, marker=markers[index % len(markers)], facecolor="none",
+                         edgecolor=f"C{index}", lw=1.1, label=f"{name} ({len(group)})")
+        stacks = study.round({"kp0": 0, "ku": 2}).groupby(["kp0", "ku"]).size()
+        for (kp0, ku), count in stacks[stacks > 1].items():
+            axis.annotate(f"×{count}", (kp0, ku), xytext=(6, 4), textcoords="offset points", fontsize=7)
+        axis.set(xlabel="best Kp0", ylabel="best Ku (0: plain PID)",
+                 title=f"Where each run ended: {label} (×n: n runs at one point)")
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=8)
+    figure.tight_layout()
     return figure
+
+
+def median_reach(needed: pd.Series) -> float:
+    """Median evaluations to a target, a run that never reached it counting as infinitely many (NaN: over half)."""
+    value = float(np.median(needed.fillna(np.inf).to_numpy()))
+    return value if np.isfinite(value) else np.nan
 
 
 def summary(study: pd.DataFrame) -> pd.DataFrame:
-    """Per optimizer: runs, share reaching each target, best J quartiles, evaluations to 1e-3, own-time share."""
+    """Per optimizer: runs, share within each target, best J quartiles, evaluations to 0.1 %, own-time share."""
     rows = []
     for name, group in study.groupby("optimizer", sort=False):
         row = {"optimizer": name, "runs": len(group)}
         for gap in TARGETS:
-            row[f"reached 1+{gap:g}"] = f"{int(group[target_label(gap)].notna().sum())}/{len(group)}"
+            row[f"within {gap_text(gap)} of J*"] = f"{int(group[target_label(gap)].notna().sum())}/{len(group)}"
         row.update({"median best J": group["best J"].median(), "worst best J": group["best J"].max(),
-                    "median evaluations to 1+0.001": group[target_label(1e-3)].median(),
+                    "median evaluations to within 0.1 %": median_reach(group[target_label(1e-3)]),
                     "ask+tell / evaluate (median batch)": group["ask+tell share (median batch)"].median(),
                     "median wall s": group["wall s"].median(), "runs in the fuzzy basin (Ku > 0.5)":
                     int((group.ku > 0.5).sum())})
@@ -124,16 +187,32 @@ def summary(study: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def report(study: pd.DataFrame, references: pd.DataFrame, star: pd.Series) -> str:
-    """report.md of the study."""
+def star_line(star: pd.Series) -> str:
+    """Where J* lies: its value, optimizer, seed, budget and parameters."""
+    return (f"J* = {star['best J']:.6f} ({star.optimizer}, seed {star.seed}, budget {star.budget}) at "
+            + ", ".join(f"{name} = {star[name]:.4g}" for name in PARAMETER_NAMES))
+
+
+def groups_of(study: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
+    """The study split by experiment (problem) and budget, each with its label."""
+    ambiguous = study.groupby("experiment").problem.nunique().gt(1).to_dict()
+    return [(group_label(experiment, budget, problem, ambiguous[experiment]), group)
+            for (experiment, problem, budget), group in study.groupby(["experiment", "problem", "budget"], sort=False)]
+
+
+def report(groups, stars: dict, references: pd.DataFrame) -> str:
+    """report.md of the study: per experiment and budget, J* and what it was judged against, the summary."""
     lines = ["# Optimizers at equal budget", "",
-             f"J* = {star['best J']:.6f}: the best feasible J of any run, the long reference runs included, found by "
-             f"{star.optimizer} (seed {star.seed}, budget {star.budget}) at "
-             + ", ".join(f"{name} = {star[name]:.4g}" for name in PARAMETER_NAMES) + ".", "",
-             "A run reaches a target when its best feasible J so far is at or below J* (1 + gap).", "",
-             "## At the study's budget", "", markdown_table(summary(study)), ""]
+             "Runs are compared within one experiment (the same problem) and one budget. A run reaches a target "
+             "when its best feasible J so far is within that gap of J*.", ""]
+    for label, group in groups:
+        judged = stars[group.problem.iloc[0]]
+        lines += [f"## {label}", "", f"{star_line(judged['star'])}; J* is {judged['source']}.", ""]
+        if judged["own"]:
+            lines += ["**Warning: J* is not a reference here**, only the best these runs found.", ""]
+        lines += [markdown_table(summary(group)), ""]
     if len(references):
-        columns = ["optimizer", "seed", "budget", "best J", "feasible", *PARAMETER_NAMES,
+        columns = ["experiment", "optimizer", "seed", "budget", "best J", "feasible", *PARAMETER_NAMES,
                    target_label(1e-3), "wall s"]
         lines += ["## Reference runs", "", markdown_table(references[columns]), ""]
     lines += ["![ECDF](ecdf.png)", "", "![best J](best_j.png)", "", "![basins](basins.png)", ""]
@@ -141,25 +220,34 @@ def report(study: pd.DataFrame, references: pd.DataFrame, star: pd.Series) -> st
 
 
 def optimizers(sweep_dir, reference_dirs=()) -> pd.DataFrame:
-    """Write SWEEP_DIR/optimizers/{optimizers.parquet, report.md, ecdf.png, best_j.png, basins.png}; the table."""
+    """Write SWEEP_DIR/optimizers/ (WRITTEN: tables, report.md, figures); the study's table with its targets."""
     sweep_dir = Path(sweep_dir)
     study, curves = collect([sweep_dir])
     references, reference_curves = collect(reference_dirs) if reference_dirs else (study.iloc[:0], {})
-    everything = pd.concat([study, references], ignore_index=True)
-    feasible = everything[everything.feasible]
-    if feasible.empty:
-        raise ValueError(f"{sweep_dir}: no run found a feasible point, so J* is undefined")
-    star = feasible.loc[feasible["best J"].idxmin()]
-    study = with_targets(study, curves, star["best J"])
-    references = with_targets(references, reference_curves, star["best J"])
-    out = sweep_dir / "optimizers"
-    store.write_table(study, out / "optimizers.parquet")
+    stars = judge(study, references)
+    study = pd.concat([with_targets(group, curves, stars[problem]["star"]["best J"])
+                       for problem, group in study.groupby("problem", sort=False)]).sort_index()
+    study["J*"] = [stars[problem]["star"]["best J"] for problem in study.problem]
+    study["J* judged against"] = [stars[problem]["source"] for problem in study.problem]
     if len(references):
-        store.write_table(references, out / "references.parquet")
-    save(ecdf_figure(study, int(study.budget.max())), out / "ecdf.png")
-    save(best_figure(study, star["best J"]), out / "best_j.png")
-    save(basins_figure(study), out / "basins.png")
-    write_text(report(study, references, star), out / "report.md")
+        references = pd.concat([with_targets(group, reference_curves, stars[problem]["star"]["best J"])
+                                for problem, group in references.groupby("problem", sort=False)
+                                if problem in stars]).sort_index()
+    groups = groups_of(study)
+    out = sweep_dir / "optimizers"
+    study_file, reference_file, text_file, ecdf_file, best_file, basins_file = WRITTEN
+    store.write_table(study, out / study_file)
+    if len(references):
+        store.write_table(references, out / reference_file)
+    else:  # an earlier call's references would be taken for this one's
+        (out / reference_file).unlink(missing_ok=True)
+    save(ecdf_figure(groups), out / ecdf_file)
+    save(best_figure(groups, [stars[group.problem.iloc[0]]["star"]["best J"] for _, group in groups]), out / best_file)
+    save(basins_figure(groups), out / basins_file)
+    write_text(report(groups, stars, references), out / text_file)
+    for judged in stars.values():
+        if judged["own"]:
+            print(f"analysis.optimizers: warning: J* is {judged['source']}", file=sys.stderr)
     return study
 
 
@@ -171,9 +259,12 @@ def main(argv=None) -> None:
                         help="folders of long reference runs: they count for J*, not in the comparison")
     args = parser.parse_args(argv)
     study = report_errors("analysis.optimizers", lambda: optimizers(args.sweep_dir, args.reference))
-    print(markdown_table(summary(study)))
-    print(f"written to {args.sweep_dir / 'optimizers'} (optimizers.parquet, report.md, ecdf.png, best_j.png, "
-          "basins.png)")
+    for label, group in groups_of(study):
+        print(f"{label}: J* = {group['J*'].iloc[0]:.6f}, {group['J* judged against'].iloc[0]}\n"
+              f"{markdown_table(summary(group))}")
+    out = args.sweep_dir / "optimizers"
+    written = [name for name in WRITTEN if (out / name).is_file()]
+    print(f"written to {out}: {', '.join(written)}")
 
 
 if __name__ == "__main__":

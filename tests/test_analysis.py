@@ -54,3 +54,51 @@ def test_aggregate_gives_each_run_its_own_stability_verdict(tmp_path):
     long, _, swept = collect(tmp_path)
     assert sorted(long.run.unique()) == ["a/0", "a/1", "b/0", "b/1"]
     assert red_crosses(strip_figure(long, swept)) == 5  # a/0's tuned controller in each of the five metric panels
+
+
+def fake_optimizer_run(directory: Path, experiment: str, optimizer: str, seed: int, budget: int, best_J: float):
+    """A run folder as analysis.optimizers reads it: the composed config, a history reaching best_J, its timing."""
+    from omegaconf import OmegaConf
+
+    import fpid
+
+    cfg = fpid.compose(experiment, [f"seed={seed}", f"optimizer.budget={budget}"])
+    (directory / ".hydra").mkdir(parents=True)
+    (directory / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
+    (directory / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump([f"seed={seed}"]))
+    history = pd.DataFrame({"optimizer": optimizer, "J": [best_J * 1.5, best_J * 1.1, best_J],
+                            "feasible": [True, True, True], "kp0": [300.0, 400.0, 600.0], "ki0": 0.1, "kd0": 50.0,
+                            "ke": 2.0, "kec": 0.2, "ku": [0.0, 1.0, 3.0]})
+    store.write_table(history, directory / "history.parquet")
+    store.write_table(pd.DataFrame({"evaluate_s": [1.0], "ask_tell_s": [0.1]}), directory / "timing.parquet")
+    store.write_table(pd.DataFrame({"controller": ["pso_fuzzy_pid"], "J": [best_J]}), directory / "metrics.parquet")
+
+
+def test_optimizers_never_pool_experiments_or_budgets(tmp_path):
+    from analysis.optimizers import groups_of, optimizers
+
+    fake_optimizer_run(tmp_path / "mixed" / "paper", "paper", "pso", 0, 40, 1.1)
+    fake_optimizer_run(tmp_path / "mixed" / "robust", "robust", "pso", 0, 30, 1.6)
+    fake_optimizer_run(tmp_path / "mixed" / "longer", "paper", "pso", 1, 80, 1.2)
+    table = optimizers(tmp_path / "mixed")
+    assert sorted((label, len(group)) for label, group in groups_of(table)) == [
+        ("paper, budget 40", 1), ("paper, budget 80", 1), ("robust, budget 30", 1)]
+    assert table.set_index("experiment")["J*"].to_dict() == {"paper": 1.1, "robust": 1.6}  # each problem its own
+    report = (tmp_path / "mixed" / "optimizers" / "report.md").read_text()
+    assert "## robust, budget 30" in report and "| pso | 2 |" not in report
+
+
+def test_optimizers_say_what_j_star_was_judged_against(tmp_path, capsys):
+    from analysis.optimizers import optimizers
+
+    fake_optimizer_run(tmp_path / "study" / "0", "paper", "pso", 0, 40, 1.1)
+    alone = optimizers(tmp_path / "study")
+    assert "best of these 1 runs themselves" in alone["J* judged against"].iloc[0]
+    assert "warning: J* is the best of these 1 runs themselves" in capsys.readouterr().err
+    assert "Warning: J* is not a reference" in (tmp_path / "study" / "optimizers" / "report.md").read_text()
+    fake_optimizer_run(tmp_path / "references" / "de", "paper", "de", 1000, 400, 1.0)
+    fake_optimizer_run(tmp_path / "references" / "robust", "robust", "de", 1000, 400, 0.5)  # another problem
+    judged = optimizers(tmp_path / "study", [tmp_path / "references"])
+    assert judged["J*"].iloc[0] == 1.0 and "best of 1 reference runs" in judged["J* judged against"].iloc[0]
+    assert "warning" not in capsys.readouterr().err
+    assert judged[judged.columns[judged.columns.str.startswith("evaluations to within 1 %")]].isna().all().all()
