@@ -1,5 +1,6 @@
 """Finding runs, reading their configs and overrides, writing reports atomically."""
 
+import argparse
 import math
 import sys
 from pathlib import Path
@@ -93,3 +94,17 @@ def report_errors(command: str, action):
     except (ValueError, RunFileError) as error:
         print(f"{command}: error: {error}", file=sys.stderr)
         sys.exit(2)
+
+
+def helper_module(name: str, command: str, role: str, argv=None) -> None:
+    """`python -m analysis.NAME` of a module that is no command: --help says whose part it is; anything else exits 2."""
+    parser = argparse.ArgumentParser(prog=f"python -m {name}",
+                                     description=f"{name} is not a command of its own: {role}. Run python -m {command} "
+                                                 f"(python -m {command} --help).")
+    parser.parse_args(argv)
+    print(f"{name}: error: not a command of its own ({role}); run python -m {command}", file=sys.stderr)
+    sys.exit(2)
+
+
+if __name__ == "__main__":
+    helper_module("analysis.common", "analysis.runs", "the helpers every analysis command shares")

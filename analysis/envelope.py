@@ -6,7 +6,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from analysis.common import markdown_table, variant
+from analysis.common import helper_module, markdown_table, variant
 from fpid.names import EU, ITAE, NOMINAL, OS, PARAMETER_NAMES, SR, STABLE, TS
 from fpid.problem.problem import Problem
 from fpid.settings.compose import nominal_config
@@ -112,3 +112,7 @@ def envelope_section(summary: pd.DataFrame, deviations, steps) -> str:
                   f"{rows.loc[NOMINAL, 'nominal J']:.4f}).", ""]
     lines += ["![envelope](envelope.png)", ""]
     return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    helper_module("analysis.envelope", "analysis.robustness", "the whole-envelope section of analysis.robustness")

@@ -3,7 +3,7 @@
 import numpy as np
 import pandas as pd
 
-from analysis.common import variant
+from analysis.common import helper_module, variant
 from fpid.names import KD0, KI0, KP0
 from fpid.problem.problem import Problem
 from fpid.tuning.loop import tune
@@ -49,3 +49,8 @@ def tuned_plain_pid(cfg) -> tuple[np.ndarray, pd.Series]:
     problem = Problem(plain)
     result = tune(problem)
     return result.best_theta, problem.evaluate(result.best_theta).iloc[0]
+
+
+if __name__ == "__main__":
+    helper_module("analysis.fuzzy_layer", "analysis.robustness",
+                  "the 'Does the fuzzy layer earn its place?' section of analysis.robustness")

@@ -41,6 +41,7 @@ def first_value(value: str) -> str:
 COMMANDS = documented_commands()
 RUNS = [c for c in COMMANDS if c.startswith("python -m fpid.run") and "--config-dir" not in c]
 MODULES = sorted({c.split()[2] for c in COMMANDS if not c.startswith("python -m fpid.run")})
+ANALYSIS = sorted(f"analysis.{path.stem}" for path in (ROOT / "analysis").glob("*.py") if path.stem != "__init__")
 
 
 def test_the_readme_documents_commands():
@@ -64,8 +65,8 @@ def test_each_documented_run_composes_and_validates(command):
 
 
 @pytest.mark.e2e
-@pytest.mark.parametrize("module", MODULES)
-def test_each_documented_module_answers_help(module):
+@pytest.mark.parametrize("module", sorted(set(MODULES) | set(ANALYSIS)))
+def test_each_documented_or_analysis_module_answers_help(module):
     result = subprocess.run([sys.executable, "-m", module, "--help"], cwd=ROOT, capture_output=True, text=True,
                             timeout=120)
     assert result.returncode == 0, result.stderr[-2000:]
