@@ -23,7 +23,8 @@ from fpid import store
 from fpid.names import METRIC_COLUMNS, METRIC_NAMES
 from fpid.paper import PAPER
 from fpid.settings.settings import Settings
-from fpid.store.figures import LABELS, UNITS, save
+from fpid.store.captions import LABELS
+from fpid.store.figures import UNITS, save
 from fpid.store.files import RunFileError
 from fpid.store.report import paper_condition
 

@@ -10,7 +10,7 @@ from analysis.common import helper_module, markdown_table, variant
 from fpid.names import EU, ITAE, NOMINAL, OS, PARAMETER_NAMES, SR, STABLE, TS
 from fpid.problem.problem import Problem
 from fpid.settings.compose import nominal_config
-from fpid.store.figures import LABELS
+from fpid.store.captions import LABELS
 from fpid.tuning.pool import WorkerPool
 
 DEVIATIONS = (-0.3, -0.15, 0.0, 0.15, 0.3)

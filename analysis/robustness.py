@@ -32,7 +32,8 @@ from fpid.model.plant import deviation_names
 from fpid.names import KD0, KI0, KP0, KU, METRIC_COLUMNS, METRIC_NAMES, PARAMETER_NAMES
 from fpid.problem.problem import Problem
 from fpid.settings.compose import nominal_config
-from fpid.store.figures import LABELS, save
+from fpid.store.captions import LABELS
+from fpid.store.figures import save
 
 COLUMNS = ["scenario", "controller", "step", "parameter", "deviation", *METRIC_NAMES, "stable", "J", "feasible"]
 

@@ -13,6 +13,7 @@ from fpid.problem import pareto, robust
 from fpid.problem.problem import Problem
 from fpid.settings.compose import group_option, nominal_config
 from fpid.settings.options import MULTI_OBJECTIVE
+from fpid.store.captions import captions, console_names, tuned_label
 from fpid.store.checkpoint import checkpoint_size
 from fpid.store.drawing import FigureWorker
 from fpid.store.files import say
@@ -83,7 +84,7 @@ def write_front(problem: Problem, result, directory: Path, draw: bool, eq7: pd.S
     figures.save(figures.pareto_figure(front, evaluated, baseline, eq7, objectives),
                  directory / "figures" / "pareto.png")
     picks = np.unique(np.linspace(0, len(front) - 1, FRONT_STEPS).round().astype(int))
-    traces = {f"{objectives[0]} {front[objectives[0]].iloc[i]:.3g}, {objectives[1]} {front[objectives[1]].iloc[i]:.4g}":
+    traces = {", ".join(figures.metric_text(name, front[name].iloc[i]) for name in objectives):
               problem.simulate(front.loc[i, list(problem.names)].to_numpy(dtype=float)) for i in picks}
     figures.save(figures.front_steps_figure(traces), directory / "figures" / "pareto_steps.png")
 
@@ -160,14 +161,19 @@ def _tune_and_write(cfg: DictConfig, directory: Path, problem: Problem, resume: 
     if cfg.get("traces", True) or drawing is not None:
         traces = {name: problem.simulate(parameters[name]) for name in names}
         if drawing is not None:  # the child draws while this process writes the other files
-            drawing.draw(traces, result.history, problem.settings.controller.u_max)
+            drawing.draw(traces, result.history, problem.settings.controller.u_max,
+                         captions(problem.settings, problem.stacked.commands[0]))
         if cfg.get("traces", True):
             write_traces(traces, directory / "traces.mcap")
     write_table(params, directory / "params.parquet")
     write_table(metrics, directory / "metrics.parquet")
     if drawing is not None:
         drawing.finish()
-    say(directory, comparison_table(metrics, params, paper_condition(problem.settings)))
+    names = console_names(problem.settings)
+    say(directory, comparison_table(metrics, params, paper_condition(problem.settings), names))
+    if names:
+        say(directory, f"{names['pso_fuzzy_pid']}: {tuned_label(problem.settings)} (the tuned row, whichever "
+            "optimizer: pso_fuzzy_pid in metrics.parquet and params.parquet)")
     if robust_text is not None:
         say(directory, "robust tuning (J: the aggregate over fitness.scenarios; nominal J: the run's own condition "
             "only)\n" + robust_text)

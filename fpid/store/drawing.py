@@ -19,10 +19,10 @@ def _child(directory: Path, connection) -> None:
 
     rendered = figures.fuzzy_layer_png()
     try:
-        traces, history, u_max = connection.recv()
+        traces, history, u_max, captions = connection.recv()
     except EOFError:  # the run ended without a result: nothing is written
         return
-    figures.write_figures(directory, traces, history, u_max, rendered)
+    figures.write_figures(directory, traces, history, u_max, captions, rendered)
 
 
 class FigureWorker:
@@ -40,14 +40,14 @@ class FigureWorker:
         self.process.start()
         receiver.close()
 
-    def draw(self, traces: dict, history, u_max: float) -> None:
-        """Hand the result to the child (or draw it here without fork)."""
+    def draw(self, traces: dict, history, u_max: float, captions) -> None:
+        """Hand the result and its captions (store.captions.Captions) to the child (or draw it here without fork)."""
         if self.process is None:
             from fpid.store import figures
 
-            figures.write_figures(self.directory, traces, history, u_max)
+            figures.write_figures(self.directory, traces, history, u_max, captions)
             return
-        self.sending = threading.Thread(target=self._send, args=((traces, history, u_max),), daemon=True)
+        self.sending = threading.Thread(target=self._send, args=((traces, history, u_max, captions),), daemon=True)
         self.sending.start()  # the child may still be rendering: do not wait for it to read
 
     def _send(self, payload) -> None:

@@ -14,10 +14,10 @@ import pandas as pd  # noqa: E402
 
 from fpid.model.fuzzy import OUTPUTS, TERMS, infer, membership  # noqa: E402
 from fpid.paper import PAPER  # noqa: E402
+from fpid.store.captions import LABELS, Captions  # noqa: E402
 from fpid.store.files import RunWriteError, atomic_path  # noqa: E402
 
-LABELS = {"pid": "PID", "fuzzy_pid": "fuzzy PID", "pso_fuzzy_pid": "PSO fuzzy PID",
-          "nominal_pso_fuzzy_pid": "PSO fuzzy PID, tuned nominal only"}
+STYLES = ({"ls": "-", "lw": 1.6}, {"ls": "--", "lw": 1.4}, {"ls": "-.", "lw": 1.3}, {"ls": ":", "lw": 1.8})
 
 
 def png(figure, tight: bool = True) -> bytes:
@@ -39,29 +39,31 @@ def save(figure, path: Path, tight: bool = True) -> None:
     write_png(png(figure, tight), path)
 
 
-def traces_figure(traces: dict[str, pd.DataFrame], column: str, ylabel: str, title: str, until: float | None):
-    """One line per controller of a trace column against time."""
+def traces_figure(traces: dict[str, pd.DataFrame], captions: Captions):
+    """Depth of each controller against time (each its own line style, so none hides another), with the command."""
     figure, axis = plt.subplots(figsize=(7, 4), layout="constrained")
-    for name, frame in traces.items():
-        axis.plot(frame.t, frame[column], label=LABELS.get(name, name), lw=1.2)
-    if column == "z":
-        first = next(iter(traces.values()))
-        axis.plot(first.t, first.r, "k--", lw=0.8, label="command")
-    if until is not None:
-        axis.set_xlim(0, until)
-    axis.set(xlabel="t (s)", ylabel=ylabel, title=title)
+    for index, (name, frame) in enumerate(traces.items()):
+        axis.plot(frame.t, frame.z, label=captions.labels.get(name, name), **STYLES[index % len(STYLES)])
+    first = next(iter(traces.values()))
+    axis.plot(first.t, first.r, color="k", ls=(0, (4, 3)), lw=0.8, label="step command (what ITAE, Ts, OS measure)"
+              if captions.shaped is not None else "command")
+    if captions.shaped is not None:
+        axis.plot(first.t, captions.shaped, color="0.45", lw=1.0, label=captions.shaped_label)
+    axis.set(xlabel="t (s)", ylabel="depth z (m)", title="Depth step response")
     axis.grid(alpha=0.3)
-    axis.legend()
+    axis.legend(fontsize=8)
     return figure
 
 
-def convergence_figure(history: pd.DataFrame):
-    """Best J so far against closed-loop evaluations."""
-    best = history.J.cummin().to_numpy()
+def convergence_figure(history: pd.DataFrame, captions: Captions):
+    """The convergence measure against closed-loop evaluations: best J so far, or the front's hypervolume."""
     figure, axis = plt.subplots(figsize=(7, 4), layout="constrained")
-    axis.plot(np.arange(1, best.size + 1), best, lw=1.2)
+    values = history[captions.measure].to_numpy()
+    curve = np.maximum.accumulate(values) if captions.measure == "hypervolume" else np.minimum.accumulate(values)
+    axis.plot(np.arange(1, curve.size + 1), curve, lw=1.2)
     name = str(history.optimizer.iloc[0]) if "optimizer" in history else "optimizer"
-    axis.set(xlabel="closed-loop evaluations", ylabel="best J (eq. 7, dimensionless)", title=f"Convergence ({name})")
+    axis.set(xlabel="closed-loop evaluations", ylabel=captions.measure_label)
+    axis.set_title(f"Convergence ({name}): {captions.measure_title}", fontsize=10)
     axis.grid(alpha=0.3)
     return figure
 
@@ -91,7 +93,7 @@ def surfaces_figure():
     return figure
 
 
-def control_figure(traces: dict[str, pd.DataFrame], u_max: float):
+def control_figure(traces: dict[str, pd.DataFrame], u_max: float, captions: Captions):
     """Rudder command over the whole run and around the first command change, with the limits +-u_max."""
     figure, (whole, zoom) = plt.subplots(1, 2, figsize=(13, 4), gridspec_kw={"width_ratios": [3, 2]},
                                          layout="constrained")
@@ -99,8 +101,8 @@ def control_figure(traces: dict[str, pd.DataFrame], u_max: float):
     changes = np.flatnonzero(np.diff(first.r.to_numpy(), prepend=0.0))
     start = float(first.t.iloc[changes[0]]) if changes.size else 0.0
     for axis in (whole, zoom):
-        for name, frame in traces.items():
-            axis.plot(frame.t, frame.u, label=LABELS.get(name, name), lw=1.0)
+        for index, (name, frame) in enumerate(traces.items()):
+            axis.plot(frame.t, frame.u, label=captions.labels.get(name, name), **STYLES[index % len(STYLES)])
         for limit in (u_max, -u_max):
             axis.axhline(limit, color="k", ls="--", lw=0.8)
         axis.set(xlabel="t (s)", ylabel="rudder command u (rudder units)")
@@ -149,15 +151,23 @@ def fuzzy_layer_png() -> dict[str, bytes]:
 
 
 def write_figures(directory: Path, traces: dict[str, pd.DataFrame], history: pd.DataFrame, u_max: float,
-                  rendered: dict[str, bytes] | None = None) -> None:
+                  captions: Captions, rendered: dict[str, bytes] | None = None) -> None:
     """All run figures into directory/figures/ (the fuzzy layer's from `rendered` when given)."""
     folder = Path(directory) / "figures"
     # laid out by matplotlib's constrained layout, so each is drawn once (a tight crop draws it twice)
-    save(traces_figure(traces, "z", "depth z (m)", "Depth step response", None), folder / "step_response.png", False)
-    save(control_figure(traces, u_max), folder / "control_input.png", False)
-    save(convergence_figure(history), folder / "convergence.png", False)
+    save(traces_figure(traces, captions), folder / "step_response.png", False)
+    save(control_figure(traces, u_max, captions), folder / "control_input.png", False)
+    save(convergence_figure(history, captions), folder / "convergence.png", False)
     for name, data in (rendered or fuzzy_layer_png()).items():
         write_png(data, folder / name)
+
+
+SYMBOLS = {"ITAE": "m s²", "Ts": "s", "OS": "", "Eu": "rudder units² s", "Sr": "", "TV": "rudder units"}
+
+
+def metric_text(name: str, value: float) -> str:
+    """A metric's value with its unit, e.g. 'ITAE 0.151 m s²' (OS and Sr are fractions)."""
+    return f"{name} {value:.4g} {SYMBOLS[name]}".rstrip()
 
 
 UNITS = {"ITAE": "ITAE (m s²)", "Ts": "Ts (s)", "OS": "OS (fraction of the step)", "Eu": "Eu (rudder units² s)",
@@ -196,8 +206,8 @@ def front_steps_figure(traces: dict[str, pd.DataFrame]):
         bottom.plot(frame.t, frame.u, lw=0.9, label=label)
     first = next(iter(traces.values()))
     top.plot(first.t, first.r, "k--", lw=0.8, label="command")
-    top.set(ylabel="depth z (m)", title="Step responses along the front")
-    bottom.set(xlabel="t (s)", ylabel="rudder command u")
+    top.set(ylabel="depth z (m)", title="Step responses of five points along the front")
+    bottom.set(xlabel="t (s)", ylabel="rudder command u (rudder units)")
     for axis in (top, bottom):
         axis.grid(alpha=0.3)
     top.legend(fontsize=7)

@@ -8,6 +8,8 @@ from fpid.names import METRIC_COLUMNS, METRIC_NAMES, PARAMETER_NAMES
 from fpid.paper import PAPER, PAPER_FIGURE_TEXT, PAPER_STEP, PAPER_STEP_TIME
 from fpid.settings.settings import Settings
 
+PAPER_RUN = "a 1 m step at t = 1 s on the nominal plant, unshaped, with no disturbance or noise"
+
 
 def paper_condition(settings: Settings) -> str | None:
     """None when the run's condition is the paper's (1 m step at t = 1 s, nominal plant, no disturbance), else why."""
@@ -15,7 +17,7 @@ def paper_condition(settings: Settings) -> str | None:
     if sim.staircase:
         return "a staircase command"
     if sim.step != PAPER_STEP or sim.step_time != PAPER_STEP_TIME:
-        return f"a {sim.step:g} m step at t = {sim.step_time:g} s (the paper's: 1 m at 1 s)"
+        return f"a {sim.step:g} m step at t = {sim.step_time:g} s"
     if any(value for value in settings.plant.deviation.values()):
         return "a deviated plant"
     if sim.disturbance_amplitude or sim.noise_std:
@@ -53,9 +55,14 @@ def _difference(ours: float, paper: float | None, name: str) -> str:
     return f"{(ours / paper - 1) * 100:+11.1f}%"
 
 
-def comparison_table(metrics: pd.DataFrame, params: pd.DataFrame | None = None, condition: str | None = None) -> str:
-    """Our three controllers, each with the paper's rows and our difference; the paper's rows only if comparable."""
+def comparison_table(metrics: pd.DataFrame, params: pd.DataFrame | None = None, condition: str | None = None,
+                     names: dict[str, str] | None = None) -> str:
+    """Our controllers, each with the paper's rows and our difference; the paper's rows only if comparable.
+
+    names: a row label for a controller key (the tuned row of another optimizer than PSO is not 'pso_fuzzy_pid').
+    """
     rows = metrics.set_index("controller")
+    names = names or {}
     lines = [f"{'':26s}" + "".join(f"{name:>12s}" for name in METRIC_NAMES)]
 
     def line(label, values):
@@ -63,7 +70,7 @@ def comparison_table(metrics: pd.DataFrame, params: pd.DataFrame | None = None, 
 
     for controller in rows.index:
         ours = rows.loc[controller]
-        lines.append(line(controller, ours.to_dict()))
+        lines.append(line(names.get(controller, controller), ours.to_dict()))
         if condition is not None:
             continue
         table, text = PAPER.get(controller), PAPER_FIGURE_TEXT.get(controller)
@@ -87,7 +94,7 @@ def comparison_table(metrics: pd.DataFrame, params: pd.DataFrame | None = None, 
         paper = ratios(pd.DataFrame([{"controller": name, **values} for name, values in PAPER.items()]))
         lines.append(f"{'change paper':26s}" + change(paper))
     else:
-        lines.append(f"paper's values not shown: this run has {condition}, the paper a 1 m step at t = 1 s")
+        lines.append(f"paper's values not shown: this run has {condition}; the paper's is {PAPER_RUN}")
     feasible = bool(rows.loc["pso_fuzzy_pid", "feasible"])
     lines.append(f"tuned fuzzy PID feasible (energy, saturation and stability constraints): {feasible}")
     if "stable" in rows and not rows.stable.all():
