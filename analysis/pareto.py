@@ -31,27 +31,54 @@ def parse_pick(text: str) -> tuple[str, float]:
         raise ValueError(f"--pick: {value!r} is not a number (write METRIC=VALUE, e.g. Eu=7980)") from None
 
 
-def pick(run_dir: Path, metric: str, value: float) -> tuple[pd.Series, Path]:
-    """The front point nearest value in metric (ties: the lowest ITAE); writes it as an experiment file."""
-    front = store.read_table(run_dir / "pareto.parquet")
+def front_of(run_dir: Path, example: str) -> pd.DataFrame:
+    """A run's pareto.parquet; a sweep folder is named as one, with how to pick from one of its runs."""
+    path = Path(run_dir) / "pareto.parquet"
+    if not path.is_file():
+        runs = sorted(found.parent for found in Path(run_dir).rglob("pareto.parquet"))
+        if runs:
+            raise ValueError(f"{run_dir}: a sweep folder of {len(runs)} Pareto runs, not one run; pick from one "
+                             f"seed's front, e.g. python -m analysis.pareto {runs[0]} --pick {example}")
+    return store.read_table(path)
+
+
+def pick(run_dir: Path, metric: str, value: float, force: bool = False) -> tuple[pd.Series, Path, str | None]:
+    """The front point nearest value in metric (ties: the lowest ITAE), written as an experiment file that evaluates it.
+
+    The file keeps the run's plant, controller (the baseline J is normalised by), simulation, fitness and bounds, and
+    gives the point as `given` with optimizer.budget = 0. Also back: why the pick is an end of the front, if it is.
+    ValueError when an earlier pick's file exists and not force.
+    """
+    run_dir = Path(run_dir)
+    front = front_of(run_dir, f"{metric}={value:g}")
     if front.empty:
         raise ValueError(f"{run_dir / 'pareto.parquet'}: the front is empty")
+    path = run_dir / PICKED / "experiment" / f"{PICKED}.yaml"
+    if path.is_file() and not force:
+        raise ValueError(f"{path}: an earlier pick is there; give --force to replace it (or copy it away first)")
+    low, high = float(front[metric].min()), float(front[metric].max())
     distance = (front[metric] - value).abs()
     chosen = front.loc[front.assign(distance=distance).sort_values(["distance", "ITAE"]).index[0]]
+    outside = None if low <= value <= high else (
+        f"{metric} = {value:g} is outside the front ({metric} {low:.5g} to {high:.5g}): picked its nearest end, "
+        f"{metric} = {chosen[metric]:.5g}")
     settings = OmegaConf.to_container(run_config(run_dir), resolve=True)
     picked = {key: settings[key] for key in RUN_SECTIONS if key in settings}
-    picked["controller"].update({name: float(chosen[name]) for name in PARAMETER_NAMES})
+    picked["optimizer"] = {"budget": 0}
+    picked["given"] = {**{name: float(chosen[name]) for name in PARAMETER_NAMES},
+                       "source": str(run_dir / "pareto.parquet"),
+                       "recorded": {name: float(chosen[name]) for name in (*METRIC_NAMES, "J")}}
     picked["experiment_name"] = PICKED
-    path = run_dir / PICKED / "experiment" / f"{PICKED}.yaml"
     header = (f"# @package _global_\n# {metric} = {chosen[metric]:.6g}: the front point of {run_dir} nearest "
-              f"{metric} = {value:g}, with that run's plant, simulation, fitness and bounds\n")
+              f"{metric} = {value:g}, evaluated without tuning (optimizer.budget = 0) with that run's plant, "
+              "controller, simulation, fitness and bounds\n")
     write_text(header + yaml.safe_dump(picked, sort_keys=False), path)
-    return chosen, path
+    return chosen, path, outside
 
 
 def run_command(run_dir: Path) -> str:
-    """The command that evaluates the picked design: it is the new run's baseline fuzzy PID."""
-    return f"python -m fpid.run --config-dir {run_dir / PICKED} +experiment={PICKED} optimizer.budget=30"
+    """The command that evaluates the picked design: its run's tuned row is the pick, beside what the front recorded."""
+    return f"python -m fpid.run --config-dir {run_dir / PICKED} +experiment={PICKED}"
 
 
 def seed_fronts(sweep_dir: Path) -> dict[str, pd.DataFrame]:
@@ -120,13 +147,17 @@ def main(argv=None) -> None:
     parser.add_argument("directory", type=Path, help="a +experiment=pareto run, or a sweep folder of them")
     parser.add_argument("--pick", help=f"METRIC=VALUE, METRIC one of {', '.join(METRIC_NAMES)} (e.g. Eu=7980): "
                                        "the nearest front point, written as an experiment file")
+    parser.add_argument("--force", action="store_true", help="replace an earlier pick's experiment file")
     args = parser.parse_args(argv)
     if args.pick:
         metric, value = report_errors("analysis.pareto", lambda: parse_pick(args.pick))
-        chosen, path = report_errors("analysis.pareto", lambda: pick(args.directory, metric, value))
+        chosen, path, outside = report_errors("analysis.pareto",
+                                              lambda: pick(args.directory, metric, value, args.force))
+        if outside:
+            print(f"analysis.pareto: note: {outside}", file=sys.stderr)
         columns = [*PARAMETER_NAMES, *METRIC_NAMES, "J"]
         print(markdown_table(chosen[columns].to_frame().T))
-        print(f"written to {path}; evaluate it with\n  {run_command(args.directory)}", file=sys.stderr)
+        print(f"written to {path}; evaluate it (no tuning) with\n  {run_command(args.directory)}", file=sys.stderr)
         return
     table = report_errors("analysis.pareto", lambda: compare_seeds(args.directory))
     print(markdown_table(table))

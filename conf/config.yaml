@@ -18,6 +18,15 @@ progress: true   # progress bar over the optimizer's evaluations
 figures: true    # figures/*.png (false for large sweeps)
 traces: true     # traces.mcap (false for large sweeps)
 memory_limit_gb: null  # refuse a run whose signals and traces would need more (null: half this machine's RAM)
+given:           # with optimizer.budget=0: evaluate this controller as the tuned row (unset parameters: the baseline's)
+  kp0: null
+  ki0: null
+  kd0: null
+  ke: null
+  kec: null
+  ku: null
+  source: null   # where it came from (analysis.pareto --pick writes the run's pareto.parquet)
+  recorded: null # its metrics there (ITAE, Ts, OS, Eu, Sr, TV, J): the console shows this run against them
 
 hydra:
   run:

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import matplotlib.colors
 import pandas as pd
+import pytest
 import yaml
 
 from analysis.aggregate import aggregate, collect, strip_figure
@@ -102,3 +103,14 @@ def test_optimizers_say_what_j_star_was_judged_against(tmp_path, capsys):
     assert judged["J*"].iloc[0] == 1.0 and "best of 1 reference runs" in judged["J* judged against"].iloc[0]
     assert "warning" not in capsys.readouterr().err
     assert judged[judged.columns[judged.columns.str.startswith("evaluations to within 1 %")]].isna().all().all()
+
+
+def test_a_pick_on_a_sweep_folder_says_it_is_one_and_how_to_pick(tmp_path):
+    from analysis.pareto import pick
+
+    for seed in ("0", "1"):
+        (tmp_path / seed).mkdir()
+        store.write_table(pd.DataFrame({"Eu": [1.0]}), tmp_path / seed / "pareto.parquet")
+    with pytest.raises(ValueError, match=r"a sweep folder of 2 Pareto runs, not one run; pick from one seed's front, "
+                                         r"e\.g\. python -m analysis\.pareto .*/0 --pick Eu=6000"):
+        pick(tmp_path, "Eu", 6000.0)

@@ -26,7 +26,7 @@ BAD = [
     ("sim.dt=-1", "sim.dt"), ("sim.dt=nan", "sim.dt"), ("sim.dt=abc", "sim.dt"),
     ("sim.duration=0", "sim.duration"), ("sim.duration=0.0001", "sim.duration"),
     ("sim.step=0", "sim.step"), ("sim.step=inf", "sim.step"),
-    ("optimizer.swarm_size=0", "optimizer.swarm_size"), ("optimizer.budget=0", "optimizer.budget"),
+    ("optimizer.swarm_size=0", "optimizer.swarm_size"), ("optimizer.budget=-1", "optimizer.budget"),
     ("workers=0", "workers"),
     ("controller.u_max=0", "controller.u_max"), ("controller.u_max=-5", "controller.u_max"),
     ("bounds.kp0=[600,50]", "bounds.kp0"), ("bounds.ke=[0,inf]", "bounds.ke"),

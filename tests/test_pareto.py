@@ -57,18 +57,37 @@ def test_the_written_front_is_feasible_and_non_dominated(front_run):
     assert (front_run / "figures" / "pareto.png").is_file() and (front_run / "figures" / "pareto_steps.png").is_file()
 
 
-def test_a_picked_design_runs_as_the_baseline_of_a_new_run(front_run, tmp_path):
-    result = subprocess.run([sys.executable, "-m", "analysis.pareto", str(front_run), "--pick", "Eu=6000"], cwd=ROOT,
-                            capture_output=True, text=True, timeout=120)
+def test_a_picked_design_is_evaluated_untuned_and_equals_its_front_point(front_run, tmp_path):
+    result = subprocess.run([sys.executable, "-m", "analysis.pareto", str(front_run), "--pick", "Eu=6000", "--force"],
+                            cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     front = pd.read_parquet(front_run / "pareto.parquet")
     chosen = front.loc[(front.Eu - 6000).abs().idxmin()]
     again = tmp_path / "again"
-    app("--config-dir", str(front_run / "picked"), "+experiment=picked", "optimizer.budget=8",
-        "optimizer.swarm_size=4", "progress=false", "figures=false", "traces=false", f"hydra.run.dir={again}")
-    row = pd.read_parquet(again / "metrics.parquet").set_index("controller").loc["fuzzy_pid"]
-    for name in ("ITAE", "Ts", "OS", "Eu", "Sr", "TV"):
-        assert row[name] == chosen[name], name
+    evaluated = app("--config-dir", str(front_run / "picked"), "+experiment=picked", "progress=false", "figures=false",
+                    "traces=false", f"hydra.run.dir={again}")
+    rows = pd.read_parquet(again / "metrics.parquet").set_index("controller")
+    for name in ("ITAE", "Ts", "OS", "Eu", "Sr", "TV", "J"):
+        assert rows.loc["pso_fuzzy_pid", name] == chosen[name], name
+    source = pd.read_parquet(front_run / "metrics.parquet").set_index("controller")
+    assert rows.loc["fuzzy_pid", "J"] == source.loc["fuzzy_pid", "J"]  # normalised by the run's own baseline
+    params = pd.read_parquet(again / "params.parquet").set_index("controller").loc["pso_fuzzy_pid"]
+    assert params.to_dict() == chosen[list(params.index)].to_dict()
+    assert len(pd.read_parquet(again / "history.parquet")) == 0  # nothing tuned
+    assert "this run vs recorded" in evaluated.stdout and "paper PSO" not in evaluated.stdout
+
+
+def test_a_pick_refuses_to_replace_an_earlier_one_and_says_when_it_is_outside_the_front(front_run):
+    from analysis.pareto import pick
+
+    first = pick(front_run, "Eu", 6000.0, force=True)[1].read_text()
+    with pytest.raises(ValueError, match="an earlier pick is there; give --force"):
+        pick(front_run, "Eu", 1e5)
+    assert (front_run / "picked" / "experiment" / "picked.yaml").read_text() == first
+    chosen, _, outside = pick(front_run, "Eu", 1e5, force=True)
+    front = pd.read_parquet(front_run / "pareto.parquet")
+    assert chosen.Eu == front.Eu.max() and "Eu = 100000 is outside the front" in outside
+    assert pick(front_run, "Eu", float(front.Eu.median()), force=True)[2] is None
 
 
 def test_a_bad_pick_is_one_line():

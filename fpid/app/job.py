@@ -40,6 +40,16 @@ def progress_bar(total: int, name: str, enabled: bool):
     return tqdm(total=total, desc=name, unit="eval", file=sys.stderr, dynamic_ncols=True)
 
 
+def given_beside(settings) -> dict:
+    """optimizer.budget = 0: the given controller beside what its source recorded (nothing beside it without one)."""
+    if settings.optimizer.budget != 0:
+        return {}
+    given = settings.given
+    if given is None or not given.recorded:
+        return {"pso_fuzzy_pid": None}
+    return {"pso_fuzzy_pid": (f"recorded in {given.source or 'its source'}:", given.recorded)}
+
+
 FRONT_STEPS = 5  # front points whose step responses are drawn
 
 
@@ -124,7 +134,7 @@ def _tune_and_write(cfg: DictConfig, directory: Path, problem: Problem, resume: 
     if size is not None:
         say(directory, f"fpid: resuming {directory} after batch {size[0]} ({size[1]} of {optimizer.budget} "
             "evaluations done)", sys.stderr)
-    bar = progress_bar(optimizer.budget, optimizer.name, bool(cfg.get("progress", True)))
+    bar = progress_bar(optimizer.budget, optimizer.name, bool(cfg.get("progress", True)) and optimizer.budget > 0)
 
     def report(evaluations, best):
         if bar is not None:
@@ -170,10 +180,11 @@ def _tune_and_write(cfg: DictConfig, directory: Path, problem: Problem, resume: 
     if drawing is not None:
         drawing.finish()
     names = console_names(problem.settings)
-    say(directory, comparison_table(metrics, params, paper_condition(problem.settings), names))
+    say(directory, comparison_table(metrics, params, paper_condition(problem.settings), names,
+                                    given_beside(problem.settings)))
     if names:
-        say(directory, f"{names['pso_fuzzy_pid']}: {tuned_label(problem.settings)} (the tuned row, whichever "
-            "optimizer: pso_fuzzy_pid in metrics.parquet and params.parquet)")
+        say(directory, f"{names['pso_fuzzy_pid']}: {tuned_label(problem.settings)}; metrics.parquet and "
+            "params.parquet call this row pso_fuzzy_pid (the tuned row, whichever optimizer)")
     if robust_text is not None:
         say(directory, "robust tuning (J: the aggregate over fitness.scenarios; nominal J: the run's own condition "
             "only)\n" + robust_text)

@@ -13,6 +13,8 @@ def settings_record(settings: Settings) -> dict:
     """Everything that shapes the tuning result (not workers), as plain JSON values."""
     parts = asdict(settings)
     parts.pop("workers")
+    if parts["given"] is None:  # no given controller: the record (and a checkpoint's digest) as before it existed
+        parts.pop("given")
     return json.loads(json.dumps(parts, sort_keys=True, default=lambda value: np.asarray(value).tolist()))
 
 

@@ -182,5 +182,8 @@ class OptimizerSettings:
         if constraints == "feasibility_first" and name not in FEASIBILITY_FIRST:
             raise ValueError(f"optimizer.constraints: {name} supports only penalty "
                              f"(feasibility_first: {', '.join(FEASIBILITY_FIRST)})")
-        budget = number(values, "budget", "optimizer", minimum=1, integer=True)
+        budget = number(values, "budget", "optimizer", minimum=0, integer=True)  # 0: evaluate, do not tune
+        if budget == 0 and name in MULTI_OBJECTIVE:
+            raise ValueError(f"optimizer.budget: 0 evaluates one given controller; {name} needs evaluations for "
+                             "a front")
         return cls(name, budget, constraints, PARSERS[name](values))

@@ -1,11 +1,12 @@
 """Settings: everything one run needs, parsed from a composed config and validated before any work starts."""
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from fpid.settings.fitness import FitnessSettings, parse_bounds
+from fpid.settings.given import GivenController, parse_given
 from fpid.settings.options import OptimizerSettings
 from fpid.settings.sections import ControllerSettings, PlantSettings, SimSettings
 from fpid.settings.values import number, plain
@@ -44,6 +45,7 @@ class Settings:
     bounds: np.ndarray = field(repr=False)
     seed: int = 0
     workers: int = 1
+    given: GivenController | None = None  # with optimizer.budget=0: the controller evaluated as the tuned row
 
     @classmethod
     def parse(cls, cfg) -> "Settings":
@@ -62,4 +64,5 @@ class Settings:
             workers=number(cfg, "workers", "", minimum=1, integer=True, default=1),
         )
         check_memory(settings.sim, settings.workers, cfg.get("memory_limit_gb"))
-        return settings
+        given = parse_given(cfg, settings.controller.baseline, settings.optimizer.budget)
+        return settings if given is None else replace(settings, given=given)

@@ -61,7 +61,10 @@ def convergence_figure(history: pd.DataFrame, captions: Captions):
     values = history[captions.measure].to_numpy()
     curve = np.maximum.accumulate(values) if captions.measure == "hypervolume" else np.minimum.accumulate(values)
     axis.plot(np.arange(1, curve.size + 1), curve, lw=1.2)
-    name = str(history.optimizer.iloc[0]) if "optimizer" in history else "optimizer"
+    name = str(history.optimizer.iloc[0]) if "optimizer" in history and len(history) else "not tuned"
+    if not len(history):
+        axis.text(0.5, 0.5, "nothing tuned (optimizer.budget = 0): the given controller was evaluated",
+                  transform=axis.transAxes, ha="center", va="center")
     axis.set(xlabel="closed-loop evaluations", ylabel=captions.measure_label)
     axis.set_title(f"Convergence ({name}): {captions.measure_title}", fontsize=10)
     axis.grid(alpha=0.3)

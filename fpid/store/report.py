@@ -56,13 +56,16 @@ def _difference(ours: float, paper: float | None, name: str) -> str:
 
 
 def comparison_table(metrics: pd.DataFrame, params: pd.DataFrame | None = None, condition: str | None = None,
-                     names: dict[str, str] | None = None) -> str:
+                     names: dict[str, str] | None = None, beside: dict | None = None) -> str:
     """Our controllers, each with the paper's rows and our difference; the paper's rows only if comparable.
 
     names: a row label for a controller key (the tuned row of another optimizer than PSO is not 'pso_fuzzy_pid').
+    beside: controller key -> (label, values) shown beside it instead of the paper's rows, or None for no rows
+    (a given controller is compared with the run it came from, not with the paper's tuned row).
     """
     rows = metrics.set_index("controller")
-    names = names or {}
+    names, beside = names or {}, beside or {}
+    word = "given" if "pso_fuzzy_pid" in beside else "tuned"
     lines = [f"{'':26s}" + "".join(f"{name:>12s}" for name in METRIC_NAMES)]
 
     def line(label, values):
@@ -71,6 +74,14 @@ def comparison_table(metrics: pd.DataFrame, params: pd.DataFrame | None = None, 
     for controller in rows.index:
         ours = rows.loc[controller]
         lines.append(line(names.get(controller, controller), ours.to_dict()))
+        if controller in beside:
+            if beside[controller] is not None:
+                label, values = beside[controller]
+                lines.append(f"  {label}")
+                lines.append(line("  recorded there", values))
+                lines.append(f"{'  this run vs recorded':26s}" + "".join(_difference(ours[n], values.get(n), n)
+                                                                        for n in METRIC_COLUMNS))
+            continue
         if condition is not None:
             continue
         table, text = PAPER.get(controller), PAPER_FIGURE_TEXT.get(controller)
@@ -89,18 +100,18 @@ def comparison_table(metrics: pd.DataFrame, params: pd.DataFrame | None = None, 
         cells = [_difference(values[name], 1.0, name) for name in METRIC_COLUMNS[:4]]
         return "".join(cells) + _difference(values["Sr"], 0.0, "Sr")
 
-    lines.append(f"{'change ours (tuned/base)':26s}" + change(ours))
-    if condition is None:
+    lines.append(f"{f'change ours ({word}/base)':26s}" + change(ours))
+    if condition is None and word == "tuned":
         paper = ratios(pd.DataFrame([{"controller": name, **values} for name, values in PAPER.items()]))
         lines.append(f"{'change paper':26s}" + change(paper))
-    else:
+    elif condition is not None:
         lines.append(f"paper's values not shown: this run has {condition}; the paper's is {PAPER_RUN}")
     feasible = bool(rows.loc["pso_fuzzy_pid", "feasible"])
-    lines.append(f"tuned fuzzy PID feasible (energy, saturation and stability constraints): {feasible}")
+    lines.append(f"{word} fuzzy PID feasible (energy, saturation and stability constraints): {feasible}")
     if "stable" in rows and not rows.stable.all():
         lines.append("not stable (unsettled at the end, or still oscillating over the last fifth): "
                      + ", ".join(rows.index[~rows.stable.astype(bool)]))
     if params is not None:
         tuned = params.set_index("controller").loc["pso_fuzzy_pid"]
-        lines.append("tuned parameters: " + ", ".join(f"{name} = {tuned[name]:.4g}" for name in PARAMETER_NAMES))
+        lines.append(f"{word} parameters: " + ", ".join(f"{name} = {tuned[name]:.4g}" for name in PARAMETER_NAMES))
     return "\n".join(lines)

@@ -92,6 +92,17 @@ def best_series(batches: list[dict], best: Incumbent) -> pd.Series:
     return pd.Series({key: column[best.position] for key, column in columns.items()})
 
 
+def given_result(problem: Problem) -> TuneResult:
+    """optimizer.budget = 0: nothing tuned; the given controller (settings.given, else the baseline), no history."""
+    given = problem.settings.given
+    theta = given.theta.copy() if given is not None else problem.baseline.copy()
+    scored = problem.score_columns(problem.raw_metrics(theta))
+    history = history_table(problem.settings.optimizer.name, [batch_columns(problem, 0, 0, theta[None, :], scored)])
+    timing = pd.DataFrame({"iteration": [], "evaluations": [], "evaluate_s": [], "ask_tell_s": []})
+    return TuneResult(theta, float(scored["J"][0]), history.iloc[:0], timing.astype({"iteration": int,
+                                                                                       "evaluations": int}))
+
+
 def tune(problem: Problem, *, evaluator: Callable[[np.ndarray], np.ndarray] | None = None,
          checkpoint: Path | None = None, resume: bool = False,
          on_batch: Callable[[int, pd.Series], None] | None = None) -> TuneResult:
@@ -101,6 +112,8 @@ def tune(problem: Problem, *, evaluator: Callable[[np.ndarray], np.ndarray] | No
     on_batch(evaluations so far, best row so far) is called after every batch.
     """
     settings = problem.settings.optimizer
+    if settings.budget == 0:
+        return given_result(problem)
     generator, _ = random_streams(problem.settings.seed)
     optimizer = make_optimizer(problem, generator)
     digest, record = settings_digest(problem.settings), settings_record(problem.settings)
