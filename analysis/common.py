@@ -2,14 +2,16 @@
 
 import argparse
 import math
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from fpid.settings.renamed import split_override
-from fpid.store.files import RunFileError, atomic_path
+from fpid.store.files import RunFileError, RunWriteError, atomic_path
 
 
 def find_runs(sweep_dir) -> list[Path]:
@@ -63,6 +65,16 @@ def parse_value(text: str):
         return float(text)
     except ValueError:
         return text
+
+
+def check_writable(folder: Path, command: str) -> None:
+    """RunWriteError naming folder's parent when nothing can be written there: checked before any work is done."""
+    parent = Path(folder).parent
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".write-check.", dir=parent))
+    except OSError as error:
+        raise RunWriteError(f"{parent}: cannot write there ({error.strerror or error}); {command} writes "
+                            f"{Path(folder).name}/ into it: copy the folder somewhere writable and give that") from None
 
 
 def write_text(text: str, path: Path) -> None:

@@ -10,7 +10,6 @@ from analysis.common import helper_module, markdown_table, variant
 from fpid.names import EU, ITAE, NOMINAL, OS, PARAMETER_NAMES, SR, STABLE, TS
 from fpid.problem.problem import Problem
 from fpid.settings.compose import nominal_config
-from fpid.store.captions import LABELS
 from fpid.tuning.pool import WorkerPool
 
 DEVIATIONS = (-0.3, -0.15, 0.0, 0.15, 0.3)
@@ -64,33 +63,44 @@ def envelope_summary(table: pd.DataFrame, nominal: pd.Series) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def envelope_figure(table: pd.DataFrame):
+RATIO_SPAN = 4.0  # the ratio colours run from 1/4 to 4 (log); beyond, the cell is the end colour and its number says
+
+
+def envelope_figure(table: pd.DataFrame, labels: dict):
     """Per controller, over gain deviation x step: the share of denominator cells feasible and stable, worst ITAE."""
     from matplotlib.colors import LogNorm
 
     controllers = list(dict.fromkeys(table.controller))
-    ratio = table.ITAE_ratio[np.isfinite(table.ITAE_ratio) & (table.ITAE_ratio > 0)]
-    span = float(np.clip(max(ratio.max(), 1.0 / ratio.min()), 1.1, 1e4)) if len(ratio) else 2.0
-    ratio_norm = LogNorm(1.0 / span, span)  # shared by every controller, 1 (the baseline) in the middle
+    ratio_norm = LogNorm(1.0 / RATIO_SPAN, RATIO_SPAN)  # shared by every controller, 1 (the baseline) in the middle
+    ticks = [0.25, 0.5, 1.0, 2.0, 4.0]
     figure, axes = plt.subplots(len(controllers), 2, figsize=(11, 2.9 * len(controllers)), squeeze=False)
     for r, controller in enumerate(controllers):
         group = table[table.controller == controller].assign(good=lambda f: f.feasible & f.stable)
         share = group.pivot_table(index="step", columns="gain", values="good", aggfunc="mean")
         worst = group.pivot_table(index="step", columns="gain", values="ITAE_ratio", aggfunc="max")
         panels = [(share, "share of den_s3 x den_s2 cells feasible and stable", "RdYlGn", None, "{:.0%}"),
-                  (worst, "worst ITAE / baseline's in the cell", "coolwarm", ratio_norm, "{:.3g}")]
+                  (worst, "worst ITAE / baseline's in the cell", "PuOr_r", ratio_norm, "{:.3g}")]
         for c, (frame, title, cmap, norm, form) in enumerate(panels):
             axis = axes[r, c]
             limits = {"vmin": 0.0, "vmax": 1.0} if norm is None else {"norm": norm}
-            image = axis.imshow(frame.to_numpy(dtype=float), cmap=cmap, aspect="auto", origin="lower", **limits)
-            for (i, j), value in np.ndenumerate(frame.to_numpy(dtype=float)):
-                axis.text(j, i, form.format(value), ha="center", va="center", fontsize=7)
+            values = frame.to_numpy(dtype=float)
+            image = axis.imshow(values, cmap=cmap, aspect="auto", origin="lower", **limits)
+            for (i, j), value in np.ndenumerate(values):
+                shade = image.cmap(image.norm(value))
+                dark = 0.299 * shade[0] + 0.587 * shade[1] + 0.114 * shade[2] < 0.5
+                axis.text(j, i, form.format(value), ha="center", va="center", fontsize=7,
+                          color="white" if dark else "black")
             axis.set_xticks(range(frame.shape[1]), [f"{value * 100:+.0f}" for value in frame.columns])
             axis.set_yticks(range(frame.shape[0]), [f"{value:g}" for value in frame.index])
             axis.set(xlabel="plant gain deviation (%)", ylabel="step (m)",
-                     title=f"{LABELS.get(controller, controller)}: {title}")
+                     title=f"{labels.get(controller, controller)}: {title}")
             axis.title.set_fontsize(8)
-            figure.colorbar(image, ax=axis, shrink=0.8)
+            if norm is None:
+                figure.colorbar(image, ax=axis, shrink=0.8, ticks=[0, 0.5, 1], format="{x:.0%}")
+            else:
+                bar = figure.colorbar(image, ax=axis, shrink=0.8, extend="both", ticks=ticks)
+                bar.ax.set_yticklabels([f"{tick:g}" for tick in ticks])
+                bar.ax.minorticks_off()
     figure.tight_layout()
     return figure
 

@@ -6,11 +6,11 @@ import sys
 import tempfile
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
 from analysis.common import (
+    check_writable,
     markdown_table,
     report_errors,
     run_config,
@@ -27,15 +27,34 @@ from analysis.envelope import (
     nominal_j,
 )
 from analysis.fuzzy_layer import effort_split, tuned_plain_pid
+from analysis.robustness_figures import deviation_figure, step_figure
 from fpid import store
+from fpid.model.kernel import TAIL_SHARE
 from fpid.model.plant import deviation_names
 from fpid.names import KD0, KI0, KP0, KU, METRIC_COLUMNS, METRIC_NAMES, PARAMETER_NAMES
 from fpid.problem.problem import Problem
 from fpid.settings.compose import nominal_config
-from fpid.store.captions import LABELS
+from fpid.settings.settings import Settings
+from fpid.store.captions import controller_labels
 from fpid.store.figures import save
 
-COLUMNS = ["scenario", "controller", "step", "parameter", "deviation", *METRIC_NAMES, "stable", "J", "feasible"]
+COLUMNS = ["scenario", "controller", "step", "parameter", "deviation", *METRIC_NAMES, "stable", "J", "feasible",
+           "settling_band"]
+WRITTEN = ("robustness.parquet", "envelope.parquet", "envelope.png", "deviation.png", "step.png", "report.md")
+BAND_MARGIN = 1.5  # the disturbance's settling band: this times the ripple the wave leaves on the baseline
+
+
+def disturbance_band(cfg, params: pd.DataFrame) -> float:
+    """A settling band (share of the step) a persistent disturbance allows: never below the run's own.
+
+    BAND_MARGIN x the largest |e| the baseline fuzzy PID shows over the last fifth (the wave's and the noise's
+    ripple, which no response escapes), divided by the step; the 2 % band would call every response unsettled.
+    """
+    problem = Problem(cfg)
+    trace = problem.simulate(params.set_index("controller").loc["fuzzy_pid", list(PARAMETER_NAMES)].to_numpy(float))
+    tail = trace.e.to_numpy()[len(trace) - 1 - int(TAIL_SHARE * (len(trace) - 1)):]
+    step = abs(float(trace.r.iloc[-1])) or 1.0
+    return max(problem.settings.fitness.settling_band, BAND_MARGIN * float(np.abs(tail).max()) / step)
 
 
 def evaluate_condition(cfg, params: pd.DataFrame, labels: dict) -> list[dict]:
@@ -89,60 +108,15 @@ def robustness_table(cfg, params: pd.DataFrame, steps, parameters, deviations, d
                                                                "parameter": parameter, "deviation": float(deviation)})
     nominal = {"step": nominal_step(cfg), "parameter": "none", "deviation": 0.0}
     disturbed = variant(cfg, {f"sim.disturbance.{key}": value for key, value in disturbance.items()})
-    rows += evaluate_condition(disturbed, params, {"scenario": "disturbance", **nominal})
+    band = disturbance_band(disturbed, params)
+    rows += evaluate_condition(variant(disturbed, {"fitness.settling_band": band}), params,
+                               {"scenario": "disturbance", **nominal, "settling_band": band})
     stairs = variant(cfg, {"sim.staircase": staircase, "sim.step_time": 0.0,
                            "sim.duration": max(float(cfg.sim.duration), staircase[-1][0] + 5.0)})
     rows += evaluate_condition(stairs, params, {"scenario": "staircase", **nominal, "step": float(staircase[-1][1])})
-    return pd.DataFrame(rows)[COLUMNS]
-
-
-def mark_unstable(axis, x, y, stable) -> None:
-    """Red crosses over the points whose response is not stable."""
-    bad = ~np.asarray(stable, dtype=bool)
-    if bad.any():
-        axis.scatter(np.asarray(x)[bad], np.asarray(y)[bad], marker="x", s=60, color="red", zorder=5,
-                     label="not stable")
-
-
-def deviation_figure(table: pd.DataFrame, parameters, step: float):
-    """Metrics against deviation at the nominal step, one row per parameter, one line per controller."""
-    grid = table[(table.scenario == "grid") & (table.step == step)]
-    metrics = ["ITAE", "Ts", "OS", "Eu"]
-    figure, axes = plt.subplots(len(parameters), len(metrics), figsize=(13, 2.8 * len(parameters)), squeeze=False)
-    for r, parameter in enumerate(parameters):
-        for c, metric in enumerate(metrics):
-            axis = axes[r, c]
-            for controller, group in grid[grid.parameter == parameter].groupby("controller", sort=False):
-                axis.plot(group.deviation * 100, group[metric], marker="o", label=LABELS.get(controller, controller))
-                mark_unstable(axis, group.deviation * 100, group[metric], group.stable)
-            axis.set(xlabel=f"{parameter} deviation (%)", ylabel=metric)
-            axis.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=8)
-    figure.tight_layout()
-    return figure
-
-
-def step_figure(table: pd.DataFrame):
-    """Metrics against step size at zero deviation; ITAE on a log axis, the steps labelled as given."""
-    grid = table[(table.scenario == "grid") & (table.deviation == 0.0)]
-    grid = grid[grid.parameter == grid.parameter.iloc[0]]
-    steps = sorted(grid.step.unique())
-    panels = [("ITAE", "ITAE (m s²)", "log"), ("Ts", "Ts (s)", "linear"), ("OS", "OS (fraction of the step)", "symlog"),
-              ("Sr", "Sr (fraction of samples)", "linear")]
-    figure, axes = plt.subplots(1, len(panels), figsize=(14, 3.2))
-    for axis, (metric, label, yscale) in zip(axes, panels):
-        for controller, group in grid.groupby("controller", sort=False):
-            axis.plot(group.step, group[metric], marker="o", label=LABELS.get(controller, controller))
-            mark_unstable(axis, group.step, group[metric], group.stable)
-        axis.set_xscale("log")
-        axis.set_xticks(steps, [f"{value:g}" for value in steps])
-        axis.minorticks_off()
-        axis.set_yscale(yscale, **({"linthresh": 0.01} if yscale == "symlog" else {}))
-        axis.set(xlabel="step (m)", ylabel=label)
-        axis.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    figure.tight_layout()
-    return figure
+    table = pd.DataFrame(rows)
+    table["settling_band"] = table.settling_band.fillna(float(cfg.fitness.settling_band))
+    return table[COLUMNS]
 
 
 def fuzzy_section(cfg, params: pd.DataFrame) -> str:
@@ -203,7 +177,15 @@ def report(table: pd.DataFrame, run_metrics: pd.DataFrame, fuzzy: str, step: flo
     for scenario in ("disturbance", "staircase"):
         rows = table[table.scenario == scenario]
         columns = ["controller", *METRIC_COLUMNS, "stable", "feasible"]
-        lines += [f"## {scenario.capitalize()}", "", markdown_table(rows[columns]), ""]
+        lines += [f"## {scenario.capitalize()}", ""]
+        if scenario == "disturbance":
+            band = float(rows.settling_band.iloc[0])
+            own = float(table.settling_band.iloc[0]) * 100
+            lines += [f"Ts and stable here use a ±{band * 100:.3g} % settling band, not the run's ±{own:g} %: "
+                      f"{BAND_MARGIN:g} × the largest error the baseline fuzzy PID leaves over the last fifth under "
+                      "the persistent wave and noise, a ripple no response escapes (in the run's band none would "
+                      "settle). Feasible uses the same band.", ""]
+        lines += [markdown_table(rows[columns]), ""]
     lines += [envelope, fuzzy, "![deviation](deviation.png)", "", "![step](step.png)", ""]
     return "\n".join(lines)
 
@@ -218,6 +200,7 @@ def robustness(run_dir, steps=(0.5, 1.0, 2.0, 5.0), parameters=("gain", "den_s3"
     """
     run_dir = Path(run_dir)
     cfg = run_config(run_dir)
+    check_writable(run_dir / "robustness", "analysis.robustness")
     check_grid(cfg, steps, parameters, deviations)
     check_grid(cfg, envelope_steps, (), envelope_deviations)
     params = store.read_table(run_dir / "params.parquet")
@@ -235,13 +218,15 @@ def robustness(run_dir, steps=(0.5, 1.0, 2.0, 5.0), parameters=("gain", "den_s3"
                   envelope_section(summary, envelope_deviations, envelope_steps))
     out = run_dir / "robustness"
     staging = Path(tempfile.mkdtemp(prefix=".robustness.", dir=run_dir))
+    table_file, envelope_file, envelope_png, deviation_png, step_png, text_file = WRITTEN
     try:
-        store.write_table(table, staging / "robustness.parquet")
-        store.write_table(envelope, staging / "envelope.parquet")
-        save(envelope_figure(envelope), staging / "envelope.png")
-        save(deviation_figure(table, parameters, step), staging / "deviation.png")
-        save(step_figure(table), staging / "step.png")
-        write_text(text, staging / "report.md")
+        store.write_table(table, staging / table_file)
+        store.write_table(envelope, staging / envelope_file)
+        labels = controller_labels(Settings.parse(cfg))
+        save(envelope_figure(envelope, labels), staging / envelope_png)
+        save(deviation_figure(table, parameters, step, labels), staging / deviation_png)
+        save(step_figure(table, labels), staging / step_png)
+        write_text(text, staging / text_file)
         shutil.rmtree(out, ignore_errors=True)
         staging.rename(out)
     finally:
@@ -273,7 +258,7 @@ def main(argv=None) -> None:
     table = report_errors("analysis.robustness", lambda: robustness(args.run_dir, args.steps, args.parameters,
                                                                     args.deviations, disturbance, None,
                                                                     args.envelope_deviations, args.envelope_steps))
-    print(f"{len(table)} rows -> {args.run_dir / 'robustness' / 'robustness.parquet'}, report.md")
+    print(f"{len(table)} rows; written to {args.run_dir / 'robustness'}: {', '.join(WRITTEN)}")
 
 
 if __name__ == "__main__":

@@ -114,3 +114,92 @@ def test_a_pick_on_a_sweep_folder_says_it_is_one_and_how_to_pick(tmp_path):
     with pytest.raises(ValueError, match=r"a sweep folder of 2 Pareto runs, not one run; pick from one seed's front, "
                                          r"e\.g\. python -m analysis\.pareto .*/0 --pick Eu=6000"):
         pick(tmp_path, "Eu", 6000.0)
+
+
+def test_under_a_persistent_wave_settling_is_judged_in_a_band_that_fits_it():
+    import numpy as np
+
+    import fpid
+    from analysis.robustness import robustness_table
+    from fpid.names import PARAMETER_NAMES
+
+    cfg = fpid.compose("paper", ["sim.duration=6"])
+    problem = fpid.Problem(cfg)
+    pid = problem.baseline.copy()
+    pid[PARAMETER_NAMES.index("ku")] = 0.0
+    params = pd.DataFrame([problem.baseline, pid], columns=list(PARAMETER_NAMES))
+    params.insert(0, "controller", ["fuzzy_pid", "pid"])
+    wave = {"amplitude": 20.0, "frequency": 0.5, "noise_std": 0.002}
+    table = robustness_table(cfg, params, [1.0], ["gain"], [0.0], wave, [[0.0, 1.0], [3.0, 2.0]])
+    disturbed = table[table.scenario == "disturbance"].set_index("controller")
+    overrides = ["sim.duration=6", "sim.disturbance.amplitude=20", "sim.disturbance.frequency=0.5",
+                 "sim.disturbance.noise_std=0.002"]
+    trace = fpid.Problem(fpid.compose("paper", overrides)).simulate(problem.baseline)
+    ripple = np.abs(trace.e.to_numpy()[len(trace) - 1 - int(0.2 * (len(trace) - 1)):]).max()
+    assert disturbed.settling_band.iloc[0] == pytest.approx(1.5 * ripple) and ripple > 0.02  # beyond the 2 % band
+    narrow = fpid.Problem(fpid.compose("paper", overrides)).evaluate(params[list(PARAMETER_NAMES)].to_numpy())
+    assert not narrow.stable.iloc[0] and narrow.Ts.iloc[0] == 6.0  # in the 2 % band the baseline never settles
+    assert disturbed.loc["fuzzy_pid", "stable"] and disturbed.loc["fuzzy_pid", "Ts"] < 5.0
+    assert (table[table.scenario != "disturbance"].settling_band == 0.02).all()
+
+
+def read_only_command(folder: Path, command: list[str]) -> list[str]:
+    """command run with folder read-only: a read-only bind mount in a private mount namespace (root), else chmod."""
+    import os
+    import shlex
+    import shutil
+    import subprocess
+
+    if os.geteuid() != 0:
+        folder.chmod(0o555)
+        return command
+    if shutil.which("unshare") is None:
+        pytest.skip("no unshare to mount the folder read-only as root")
+    probe = subprocess.run(["unshare", "-m", "sh", "-c", f"mount --bind {folder} {folder} && mount -o remount,bind,ro "
+                            f"{folder} {folder}"], capture_output=True)
+    if probe.returncode != 0:
+        pytest.skip(f"cannot mount read-only here: {probe.stderr.decode().strip()}")
+    return ["unshare", "-m", "sh", "-c", f"mount --bind {folder} {folder} && mount -o remount,bind,ro {folder} "
+            f"{folder} && exec {shlex.join(command)}"]
+
+
+@pytest.mark.e2e
+def test_robustness_on_a_read_only_run_folder_says_so_before_any_work(tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    from omegaconf import OmegaConf
+
+    import fpid
+    from fpid.names import PARAMETER_NAMES
+
+    run = tmp_path / "run"
+    cfg = fpid.compose("paper", ["sim.duration=2"])
+    (run / ".hydra").mkdir(parents=True)
+    (run / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
+    params = pd.DataFrame([fpid.Problem(cfg).baseline] * 3, columns=list(PARAMETER_NAMES))
+    params.insert(0, "controller", ["pid", "fuzzy_pid", "pso_fuzzy_pid"])
+    store.write_table(params, run / "params.parquet")
+    store.write_table(params[["controller"]], run / "metrics.parquet")
+    command = read_only_command(run, [sys.executable, "-m", "analysis.robustness", str(run)])
+    started = time.monotonic()
+    result = subprocess.run(command, cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True,
+                            timeout=300)
+    assert result.returncode == 2, result.stderr[-2000:]
+    assert result.stderr.strip().splitlines() == [result.stderr.strip()]  # one line
+    assert f"{run}: cannot write there" in result.stderr and "Traceback" not in result.stderr
+    assert time.monotonic() - started < 20  # refused before the grid and the envelope are computed
+    assert sorted(path.name for path in run.iterdir()) == [".hydra", "metrics.parquet", "params.parquet"]
+
+
+def test_the_aggregate_line_names_every_file_it_wrote(tmp_path, capsys):
+    from analysis.aggregate import main
+
+    fake_run(tmp_path / "0", ["seed=0"], 0.5)
+    fake_run(tmp_path / "1", ["seed=1"], 0.6)
+    before = {path.name for path in tmp_path.iterdir()}
+    main([str(tmp_path)])
+    written = capsys.readouterr().out.strip().splitlines()[-1]
+    new = {path.name for path in tmp_path.iterdir()} - before
+    assert new and all(name in written for name in new)

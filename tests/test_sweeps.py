@@ -133,6 +133,9 @@ def test_robustness_command_line(one_run):
     table = pd.read_parquet(one_run / "robustness" / "robustness.parquet")
     assert sorted(table[table.scenario == "grid"].step.unique()) == [1.0, 2.0]
     assert sorted(table.deviation.unique()) == [-0.1, 0.0, 0.1]
+    written = result.stdout.strip().splitlines()[-1]
+    for path in (one_run / "robustness").iterdir():  # the closing line names every file written
+        assert path.name in written, path.name
 
 
 def test_open_choices_writes_one_row_per_alternative(tmp_path, monkeypatch):
