@@ -118,7 +118,9 @@ def compare_seeds(sweep_dir: Path) -> pd.DataFrame:
     table = pd.DataFrame(rows)
     out = Path(sweep_dir) / "pareto"
     store.write_table(table, out / "pareto_seeds.parquet")
-    save(fronts_figure(fronts, objectives), out / "fronts.png")
+    labels = {row["run"]: f"seed {row['seed']}" + (f" ({row['run']})" if row["run"] != str(row["seed"]) else "")
+              for row in rows}
+    save(fronts_figure(fronts, objectives, labels), out / "fronts.png")
     mean, std = table.hypervolume.mean(), table.hypervolume.std(ddof=1) if len(table) > 1 else 0.0
     text = ["# Pareto fronts across seeds", "",
             f"Hypervolume (objectives {', '.join(objectives)} / the baseline fuzzy PID, reference 1.5 each): "
@@ -129,12 +131,12 @@ def compare_seeds(sweep_dir: Path) -> pd.DataFrame:
     return table
 
 
-def fronts_figure(fronts: dict[str, pd.DataFrame], objectives):
-    """Every run's front in the first two objectives."""
+def fronts_figure(fronts: dict[str, pd.DataFrame], objectives, labels: dict[str, str]):
+    """Every run's front in the first two objectives, each labelled by its seed."""
     figure, axis = plt.subplots(figsize=(7, 4.5))
     x, y = objectives[:2]
     for name, front in fronts.items():
-        axis.plot(front[x], front[y], "o-", ms=2.5, lw=0.8, label=name)
+        axis.plot(front[x], front[y], "o-", ms=2.5, lw=0.8, label=labels[name])
     axis.set(xlabel=UNITS[x], ylabel=UNITS[y], title="Feasible fronts, one per run")
     axis.grid(alpha=0.3)
     axis.legend(fontsize=7)
