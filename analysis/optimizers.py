@@ -154,15 +154,40 @@ def basins_figure(groups: list[tuple[str, pd.DataFrame]]):
             group = study[study.optimizer == name]
             axis.scatter(group.kp0, group.ku, s=40, marker=markers[index % len(markers)], facecolor="none",
                          edgecolor=f"C{index}", lw=1.1, label=f"{name} ({len(group)})")
-        stacks = study.round({"kp0": 0, "ku": 2}).groupby(["kp0", "ku"]).size()
-        for (kp0, ku), count in stacks[stacks > 1].items():
-            axis.annotate(f"×{count}", (kp0, ku), xytext=(6, 4), textcoords="offset points", fontsize=7)
+        annotate_clusters(axis, study)
         axis.set(xlabel="best Kp0", ylabel="best Ku (0: plain PID)",
-                 title=f"Where each run ended: {label} (×n: n runs at one point)")
+                 title=f"Where each run ended: {label}")
         axis.grid(alpha=0.3)
         axis.legend(fontsize=8)
     figure.tight_layout()
     return figure
+
+
+def clusters(study: pd.DataFrame, radius: float = 0.03) -> list[pd.DataFrame]:
+    """Groups of runs within radius of a group's first run in (kp0, ku), each scaled to its span; largest first."""
+    x = (study.kp0 - study.kp0.min()) / max(float(np.ptp(study.kp0)), 1e-12)
+    y = (study.ku - study.ku.min()) / max(float(np.ptp(study.ku)), 1e-12)
+    left, found = list(study.index), []
+    while left:
+        first = left[0]
+        near = [index for index in left if np.hypot(x[index] - x[first], y[index] - y[first]) <= radius]
+        found.append(study.loc[near])
+        left = [index for index in left if index not in near]
+    return sorted(found, key=len, reverse=True)
+
+
+def annotate_clusters(axis, study: pd.DataFrame, smallest: int = 4) -> None:
+    """Name how many runs (of which optimizers) sit at one point, for every cluster of `smallest` runs or more."""
+    middle, level = (study.kp0.min() + study.kp0.max()) / 2, (study.ku.min() + study.ku.max()) / 2
+    for number, cell in enumerate(group for group in clusters(study) if len(group) >= smallest):
+        counts = ", ".join(f"{name} {count}" for name, count in cell.optimizer.value_counts().items())
+        x, y = cell.kp0.mean(), cell.ku.mean()
+        right, above = x > middle, y <= level  # the label towards the middle of the axes
+        rise = (12 + 12 * number) * (1 if above else -1)
+        axis.annotate(f"{len(cell)} runs here: {counts}", (x, y), xytext=(-10 if right else 10, rise),
+                      textcoords="offset points", fontsize=7, ha="right" if right else "left",
+                      arrowprops={"arrowstyle": "-", "lw": 0.5, "color": "0.4"},
+                      bbox={"boxstyle": "round,pad=0.2", "fc": "white", "alpha": 0.85, "lw": 0})
 
 
 def median_reach(needed: pd.Series) -> float:

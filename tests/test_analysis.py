@@ -203,3 +203,12 @@ def test_the_aggregate_line_names_every_file_it_wrote(tmp_path, capsys):
     written = capsys.readouterr().out.strip().splitlines()[-1]
     new = {path.name for path in tmp_path.iterdir()} - before
     assert new and all(name in written for name in new)
+
+
+def test_basins_name_runs_that_end_at_one_point():
+    from analysis.optimizers import basins_figure
+
+    study = pd.DataFrame({"optimizer": ["pso", "pso", "ga", "ga", "de"], "kp0": [376.0, 376.0, 376.2, 376.0, 600.0],
+                          "ku": [0.0, 0.0, 0.001, 0.0, 3.0]})
+    figure = basins_figure([("paper, budget 1530", study)])
+    assert [text.get_text() for text in figure.axes[0].texts] == ["4 runs here: pso 2, ga 2"]
