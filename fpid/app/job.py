@@ -2,12 +2,16 @@
 
 import os
 import sys
+import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from numba.core import event
 from omegaconf import DictConfig
 
+from fpid.model.simd import BLOCKS
 from fpid.names import KU, NOMINAL, STABLE, TS
 from fpid.problem import pareto, robust
 from fpid.problem.problem import Problem
@@ -31,13 +35,35 @@ def controllers(problem: Problem, tuned: np.ndarray) -> dict[str, np.ndarray]:
     return {"pid": pid, "fuzzy_pid": problem.baseline.copy(), "pso_fuzzy_pid": np.asarray(tuned, dtype=float)}
 
 
-def progress_bar(total: int, name: str, enabled: bool):
-    """A tqdm bar over the optimizer's closed-loop evaluations (or None)."""
+def progress_bar(total: int, name: str, enabled: bool, done: int = 0):
+    """A tqdm bar over the optimizer's closed-loop evaluations (or None); done: evaluations a resume starts from."""
     if not enabled:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=name, unit="eval", file=sys.stderr, dynamic_ncols=True)
+    return tqdm(total=total, initial=done, desc=name, unit="eval", file=sys.stderr, dynamic_ncols=True)
+
+
+def reporter(bar):
+    """tune's on_batch: the bar's count, best J and feasibility after each batch (nothing without a bar)."""
+
+    def report(evaluations, best):
+        if bar is not None:
+            bar.n = evaluations
+            bar.set_postfix(best_J=f"{best.J:.4f}", feasible=bool(best.feasible))
+
+    return report
+
+
+def tune_with_bar(problem: Problem, workers: int, name: str, progress: bool) -> np.ndarray:
+    """The best parameters of problem's optimizer, tuned in a pool of workers with a bar named name (progress)."""
+    with WorkerPool(problem, workers) as pool:
+        bar = progress_bar(problem.settings.optimizer.budget, name, progress and problem.settings.optimizer.budget > 0)
+        try:
+            return tune(problem, evaluator=pool, on_batch=reporter(bar)).best_theta
+        finally:
+            if bar is not None:
+                bar.close()
 
 
 def given_beside(settings) -> dict:
@@ -60,16 +86,15 @@ def eq7_optimum(cfg: DictConfig, workers: int) -> pd.Series:
     single = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
     single.optimizer = group_option("optimizer", "pso")
     problem = Problem(single)
-    with WorkerPool(problem, workers) as pool:
-        theta = tune(problem, evaluator=pool).best_theta
+    theta = tune_with_bar(problem, workers, "pso on eq. 7", bool(cfg.get("progress", True)))
     return pd.concat([pd.Series(theta, index=list(problem.names)), problem.evaluate(theta).iloc[0]])
 
 
 def tune_nominal(cfg: DictConfig, workers: int) -> tuple[np.ndarray, Problem]:
     """The best parameters of the same optimizer and seed on the nominal problem, and that problem."""
     problem = Problem(nominal_config(cfg))
-    with WorkerPool(problem, workers) as pool:
-        return tune(problem, evaluator=pool).best_theta, problem
+    name = f"{problem.settings.optimizer.name}, nominal twin"
+    return tune_with_bar(problem, workers, name, bool(cfg.get("progress", True))), problem
 
 
 def write_front(problem: Problem, result, directory: Path, draw: bool, eq7: pd.Series) -> None:
@@ -112,10 +137,46 @@ def warn_about(problem: Problem, directory: Path) -> None:
             "by an unsettled response; lengthen sim.duration", sys.stderr)
 
 
+class CompileNotice(event.Listener):
+    """Says once, on stderr and in run.log, that numba compiles: a cold cache, so the first run only."""
+
+    def __init__(self, directory: Path):
+        self.directory = directory
+        self.started = None
+
+    def on_start(self, event) -> None:
+        """The first compilation: say so before the silence it costs."""
+        if self.started is None:
+            self.started = time.perf_counter()
+            say(self.directory, "fpid: compiling the kernel (first run only)…", sys.stderr)
+
+    def on_end(self, event) -> None:
+        """Nothing to say until every kernel is compiled."""
+
+
+@contextmanager
+def compile_notice(directory: Path):
+    """Within the block every numba compilation is noticed; after it, how long compiling took (if it did)."""
+    notice = CompileNotice(directory)
+    with event.install_listener("numba:compile", notice):
+        yield
+    if notice.started is not None:
+        say(directory, f"fpid: compiled in {time.perf_counter() - notice.started:.0f} s; later runs load it from "
+            "numba's cache", sys.stderr)
+
+
+def compile_kernels(problem: Problem) -> None:
+    """Every kernel width and the traced kernel in this process, before the pool forks (a cold cache compiles here)."""
+    problem.raw_metrics(np.repeat(problem.baseline[None, :], sum(BLOCKS), axis=0), conditions=1)
+    problem.simulate(problem.baseline)
+
+
 def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     """Tune and compare the three controllers, write every run file into directory; metrics back."""
     directory = Path(directory)
-    problem = Problem(cfg)
+    with compile_notice(directory):
+        problem = Problem(cfg)
+        compile_kernels(problem)
     resume = bool(cfg.get("resume", False))
     warn_about(problem, directory)
     drawing = FigureWorker(directory) if cfg.get("figures", True) else None  # forks before the pool does
@@ -134,17 +195,12 @@ def _tune_and_write(cfg: DictConfig, directory: Path, problem: Problem, resume: 
     if size is not None:
         say(directory, f"fpid: resuming {directory} after batch {size[0]} ({size[1]} of {optimizer.budget} "
             "evaluations done)", sys.stderr)
-    bar = progress_bar(optimizer.budget, optimizer.name, bool(cfg.get("progress", True)) and optimizer.budget > 0)
-
-    def report(evaluations, best):
-        if bar is not None:
-            bar.n = evaluations
-            bar.set_postfix(best_J=f"{best.J:.4f}", feasible=bool(best.feasible))
-
     workers = problem.settings.workers
-    with WorkerPool(problem, workers) as pool:
+    with WorkerPool(problem, workers) as pool:  # started before the bar, so its first rate is the tuning's own
+        bar = progress_bar(optimizer.budget, optimizer.name, bool(cfg.get("progress", True)) and optimizer.budget > 0,
+                           size[1] if size is not None else 0)
         try:
-            result = tune(problem, evaluator=pool, checkpoint=directory, resume=resume, on_batch=report)
+            result = tune(problem, evaluator=pool, checkpoint=directory, resume=resume, on_batch=reporter(bar))
         finally:
             if bar is not None:
                 bar.close()

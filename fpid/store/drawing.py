@@ -1,5 +1,6 @@
 """Run figures drawn by a forked child: matplotlib loads and the fuzzy layer's figures render while the run tunes."""
 
+import logging
 import multiprocessing
 import os
 import signal
@@ -15,6 +16,7 @@ def _child(directory: Path, connection) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     die_with_parent(os.getppid())
+    logging.getLogger("matplotlib").setLevel(logging.WARNING)  # no 'generated new fontManager' over the bar, in run.log
     from fpid.store import figures
 
     rendered = figures.fuzzy_layer_png()

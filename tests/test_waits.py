@@ -1,0 +1,42 @@
+"""No silent waits: numba's first compilation is announced, matplotlib's font cache does not talk over the bar."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numba
+import pytest
+
+from fpid.app.job import compile_notice
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_a_compilation_is_announced_once_and_a_cached_kernel_is_not(tmp_path, capsys):
+    @numba.njit
+    def add_one(x):
+        return x + 1
+
+    with compile_notice(tmp_path):
+        add_one(1)
+        add_one(2)
+    said = capsys.readouterr().err
+    assert said.count("fpid: compiling the kernel (first run only)…") == 1 and "fpid: compiled in" in said
+    with compile_notice(tmp_path):
+        add_one(3)  # compiled already: nothing to say
+    assert capsys.readouterr().err == ""
+    assert (tmp_path / "run.log").read_text().startswith("fpid: compiling the kernel (first run only)…")
+
+
+@pytest.mark.e2e
+def test_a_cold_font_cache_leaves_the_console_and_run_log_alone(tmp_path):
+    directory = tmp_path / "run"
+    command = [sys.executable, "-m", "fpid.run", "+experiment=paper", "optimizer.budget=24", "optimizer.swarm_size=6",
+               "sim.duration=2", "traces=false", f"hydra.run.dir={directory}"]
+    result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300,
+                            env={**os.environ, "MPLCONFIGDIR": str(tmp_path / "matplotlib")})
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert list((tmp_path / "matplotlib").glob("fontlist-*.json"))  # the cache was built by this run
+    for text in (result.stdout, result.stderr, (directory / "run.log").read_text()):
+        assert "fontManager" not in text and "font cache" not in text
