@@ -10,6 +10,7 @@ import pandas as pd
 
 from analysis.common import markdown_table, report_errors, write_text
 from fpid import store
+from fpid.model.compiling import compile_notice
 from fpid.names import KU, METRIC_COLUMNS
 from fpid.paper import PAPER
 from fpid.problem.problem import Problem
@@ -37,6 +38,7 @@ TUNED_OVERSHOOT_LIMIT = 0.02  # the tuned-row target: OS at most 0.02
 FINALIST_BINS = 6
 KICKS = (False, True)  # derivative_kick is fitted by running the search once for each value
 PROFILE_POINTS = 41
+WRITTEN = ("calibration.parquet", "finalists.parquet", "report.md")  # into OUT_DIR
 
 
 def candidate_settings(base: Settings, values: np.ndarray, kick: bool) -> Settings:
@@ -97,14 +99,29 @@ def within_targets(frame: pd.DataFrame) -> pd.Series:
     return pd.Series(relative & (frame["r_Sr"] == 0.0), index=frame.index)
 
 
+def stage_bar(total: int, name: str, unit: str):
+    """A tqdm bar on stderr for one stage of the calibration."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=name, unit=unit, file=sys.stderr, dynamic_ncols=True)
+
+
 def search(calibration: Calibration, seed: int, generations: int, population: int) -> None:
-    """scipy's differential evolution over CHOICES, once per derivative_kick value, seeded."""
+    """scipy's differential evolution over CHOICES, once per derivative_kick value, seeded; a bar over generations."""
     from scipy.optimize import differential_evolution
 
     bounds = list(CHOICES.values())
-    for index, kick in enumerate(KICKS):
-        differential_evolution(calibration.evaluate, bounds, args=(kick, "search"), seed=seed + index,
-                               maxiter=generations, popsize=population, polish=False, tol=0.0, init="sobol")
+    with stage_bar(len(KICKS) * generations, "stage 1/3: baseline fit (DE)", "generation") as bar:
+
+        def generation_done(*_) -> None:
+            bar.update()  # its True (the bar redrew) would stop scipy's search: return None
+
+        for index, kick in enumerate(KICKS):
+            differential_evolution(calibration.evaluate, bounds, args=(kick, "search"), seed=seed + index,
+                                   maxiter=generations, popsize=population, polish=False, tol=0.0, init="sobol",
+                                   callback=generation_done)
+            bar.n = (index + 1) * generations  # a run that stopped early still fills its share
+            bar.refresh()
 
 
 def finalists(table: pd.DataFrame, bins: int) -> pd.DataFrame:
@@ -128,6 +145,7 @@ def tuned_residuals(metrics: pd.Series) -> dict:
 def tune_finalists(base: Settings, picks: pd.DataFrame, seed: int, workers: int) -> pd.DataFrame:
     """PSO-tune (the paper's settings, seed) the baseline of each finalist; tuned metrics and residuals."""
     rows = []
+    bar = stage_bar(len(picks), "stage 2/3: PSO-tuning the finalists", "finalist")
     for number, (_, pick) in enumerate(picks.iterrows()):
         values = pick[list(CHOICES)].to_numpy(dtype=float)
         problem = Problem(replace(candidate_settings(base, values, bool(pick.derivative_kick)), seed=seed))
@@ -140,8 +158,10 @@ def tune_finalists(base: Settings, picks: pd.DataFrame, seed: int, workers: int)
         row["tuned_objective"] = float(sum(row[f"tuned_r_{name}"] ** 2 for name in ("ITAE", "Ts", "OS", "feasible")))
         row["total_objective"] = row["objective"] + row["tuned_objective"]
         rows.append(row)
-        print(f"finalist {number + 1}/{len(picks)}: u_max {pick.u_max:.4g}, kick {bool(pick.derivative_kick)}: "
-              f"tuned ITAE {tuned.ITAE:.4g}, Ts {tuned.Ts:.4g}", file=sys.stderr)
+        bar.write(f"finalist {number + 1}/{len(picks)}: u_max {pick.u_max:.4g}, kick {bool(pick.derivative_kick)}: "
+                  f"tuned ITAE {tuned.ITAE:.4g}, Ts {tuned.Ts:.4g}", file=sys.stderr)
+        bar.update()
+    bar.close()
     return pd.DataFrame(rows)
 
 
@@ -149,6 +169,7 @@ def profiles(calibration: Calibration, best: pd.Series) -> pd.DataFrame:
     """One choice at a time across its range, the others at the best: the interval around it where targets hold."""
     values = best[list(CHOICES)].to_numpy(dtype=float)
     rows = []
+    bar = stage_bar(len(CHOICES), "stage 3/3: how flat the optimum is", "choice")
     for index, (name, (low, high)) in enumerate(CHOICES.items()):
         first = len(calibration.rows)
         grid = np.unique(np.append(np.linspace(low, high, PROFILE_POINTS), values[index]))
@@ -168,6 +189,8 @@ def profiles(calibration: Calibration, best: pd.Series) -> pd.DataFrame:
                      "holds targets from": grid[left] if inside[centre] else np.nan,
                      "to": grid[right] if inside[centre] else np.nan, "share of range": width,
                      "verdict": "pinned" if width < 0.25 else ("loose" if width < 0.75 else "free")})
+        bar.update()
+    bar.close()
     return pd.DataFrame(rows)
 
 
@@ -234,9 +257,10 @@ def calibrate(out_dir: Path, seed: int = 0, generations: int = 40, population: i
     best = finals.loc[finals.total_objective.idxmin()]
     profile = profiles(calibration, best)
     table = calibration.table()
-    store.write_table(table, out_dir / "calibration.parquet")
-    store.write_table(finals, out_dir / "finalists.parquet")
-    write_text(report(table, finals, best, profile, seed), out_dir / "report.md")
+    table_file, finals_file, text_file = WRITTEN
+    store.write_table(table, out_dir / table_file)
+    store.write_table(finals, out_dir / finals_file)
+    write_text(report(table, finals, best, profile, seed), out_dir / text_file)
     return best
 
 
@@ -253,11 +277,12 @@ def main(argv=None) -> None:
                         help=f"u_max bins per kick value whose best fit is PSO-tuned (default {FINALIST_BINS})")
     parser.add_argument("--workers", type=int, default=2, help="processes for the finalists' tuning (default 2)")
     args = parser.parse_args(argv)
-    best = report_errors("analysis.calibrate", lambda: calibrate(args.out_dir, args.seed, args.generations,
-                                                                 args.population, args.bins, args.workers))
+    with compile_notice(lambda text: print(f"analysis.calibrate: {text}", file=sys.stderr)):
+        best = report_errors("analysis.calibrate", lambda: calibrate(args.out_dir, args.seed, args.generations,
+                                                                     args.population, args.bins, args.workers))
     print(f"best: {', '.join(f'{name} = {best[name]:.4g}' for name in CHOICES)}, "
           f"derivative_kick = {bool(best.derivative_kick)}; objective {best.total_objective:.3g}", file=sys.stderr)
-    print(f"calibration written to {args.out_dir} (report.md, calibration.parquet)")
+    print(f"calibration written to {args.out_dir}: {', '.join(WRITTEN)}")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 import pandas as pd
 import pytest
 
-from analysis.calibrate import TARGET, calibrate, objective_value, residuals, within_targets
+from analysis.calibrate import TARGET, calibrate, main, objective_value, residuals, within_targets
 
 
 def test_residuals_are_relative_and_sr_has_a_free_band():
@@ -19,11 +19,20 @@ def test_residuals_are_relative_and_sr_has_a_free_band():
 
 
 @pytest.mark.e2e
-def test_same_seed_same_calibration(tmp_path):
+def test_same_seed_same_calibration(tmp_path, capsys):
     small = {"generations": 6, "population": 4, "bins": 1, "workers": 1}
     first = calibrate(tmp_path / "a", seed=3, **small)
-    second = calibrate(tmp_path / "b", seed=3, **small)
-    pd.testing.assert_series_equal(first, second)
+    capsys.readouterr()
+    main([str(tmp_path / "b"), "--seed", "3", "--generations", "6", "--population", "4", "--bins", "1",
+          "--workers", "1"])
+    said = capsys.readouterr()
+    for stage in ("stage 1/3: baseline fit (DE)", "stage 2/3: PSO-tuning the finalists",
+                  "stage 3/3: how flat the optimum is"):  # a bar per stage, none silent
+        assert stage in said.err
+    written = said.out.strip().splitlines()[-1]
+    assert all(path.name in written for path in (tmp_path / "b").iterdir())  # the closing line names every file
+    second = pd.read_parquet(tmp_path / "b" / "finalists.parquet")
+    assert second.total_objective.min() == first.total_objective
     for name in ("calibration.parquet", "finalists.parquet"):
         assert pd.read_parquet(tmp_path / "a" / name).equals(pd.read_parquet(tmp_path / "b" / name))
     text = (tmp_path / "a" / "report.md").read_text()

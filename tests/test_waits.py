@@ -8,25 +8,24 @@ from pathlib import Path
 import numba
 import pytest
 
-from fpid.app.job import compile_notice
+from fpid.model.compiling import compile_notice
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_a_compilation_is_announced_once_and_a_cached_kernel_is_not(tmp_path, capsys):
+def test_a_compilation_is_announced_once_and_a_cached_kernel_is_not():
     @numba.njit
     def add_one(x):
         return x + 1
 
-    with compile_notice(tmp_path):
+    said = []
+    with compile_notice(said.append):
         add_one(1)
         add_one(2)
-    said = capsys.readouterr().err
-    assert said.count("fpid: compiling the kernel (first run only)…") == 1 and "fpid: compiled in" in said
-    with compile_notice(tmp_path):
+    assert said[0] == "compiling the kernel (first run only)…" and said[1].startswith("compiled in") and len(said) == 2
+    with compile_notice(said.append):
         add_one(3)  # compiled already: nothing to say
-    assert capsys.readouterr().err == ""
-    assert (tmp_path / "run.log").read_text().startswith("fpid: compiling the kernel (first run only)…")
+    assert len(said) == 2
 
 
 @pytest.mark.e2e

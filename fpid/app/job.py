@@ -2,15 +2,13 @@
 
 import os
 import sys
-import time
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from numba.core import event
 from omegaconf import DictConfig
 
+from fpid.model.compiling import compile_notice
 from fpid.model.simd import BLOCKS
 from fpid.names import KU, NOMINAL, STABLE, TS
 from fpid.problem import pareto, robust
@@ -137,34 +135,6 @@ def warn_about(problem: Problem, directory: Path) -> None:
             "by an unsettled response; lengthen sim.duration", sys.stderr)
 
 
-class CompileNotice(event.Listener):
-    """Says once, on stderr and in run.log, that numba compiles: a cold cache, so the first run only."""
-
-    def __init__(self, directory: Path):
-        self.directory = directory
-        self.started = None
-
-    def on_start(self, event) -> None:
-        """The first compilation: say so before the silence it costs."""
-        if self.started is None:
-            self.started = time.perf_counter()
-            say(self.directory, "fpid: compiling the kernel (first run only)…", sys.stderr)
-
-    def on_end(self, event) -> None:
-        """Nothing to say until every kernel is compiled."""
-
-
-@contextmanager
-def compile_notice(directory: Path):
-    """Within the block every numba compilation is noticed; after it, how long compiling took (if it did)."""
-    notice = CompileNotice(directory)
-    with event.install_listener("numba:compile", notice):
-        yield
-    if notice.started is not None:
-        say(directory, f"fpid: compiled in {time.perf_counter() - notice.started:.0f} s; later runs load it from "
-            "numba's cache", sys.stderr)
-
-
 def compile_kernels(problem: Problem) -> None:
     """Every kernel width and the traced kernel in this process, before the pool forks (a cold cache compiles here)."""
     problem.raw_metrics(np.repeat(problem.baseline[None, :], sum(BLOCKS), axis=0), conditions=1)
@@ -174,7 +144,7 @@ def compile_kernels(problem: Problem) -> None:
 def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     """Tune and compare the three controllers, write every run file into directory; metrics back."""
     directory = Path(directory)
-    with compile_notice(directory):
+    with compile_notice(lambda text: say(directory, f"fpid: {text}", sys.stderr)):
         problem = Problem(cfg)
         compile_kernels(problem)
     resume = bool(cfg.get("resume", False))
