@@ -212,3 +212,39 @@ def test_basins_name_runs_that_end_at_one_point():
                           "ku": [0.0, 0.0, 0.001, 0.0, 3.0]})
     figure = basins_figure([("paper, budget 1530", study)])
     assert [text.get_text() for text in figure.axes[0].texts] == ["4 runs here: pso 2, ga 2"]
+
+
+def test_the_catalogue_sorts_naturally_shows_overrides_and_lists_damaged_runs(tmp_path, capsys):
+    from analysis.runs import main
+
+    for job in (2, 10, 1, 3, 4):
+        fake_run(tmp_path / "sweep" / str(job), [f"sim.step={job}", "progress=false", "hydra.job.num=0"], 0.5)
+    record = '{"status": "complete", "start": "2026-01-02T03:04:05+0000", "wall_s": 1.0}'
+    (tmp_path / "sweep" / "3" / "run.json").write_text(record[:25])  # truncated
+    metrics = tmp_path / "sweep" / "4" / "metrics.parquet"
+    metrics.write_bytes(metrics.read_bytes()[:100])  # truncated
+    main([str(tmp_path), "--all"])
+    out, err = capsys.readouterr()
+    lines = [line.split()[0] for line in out.splitlines()[1:-1]]
+    assert lines == ["sweep/1", "sweep/2", "sweep/3", "sweep/4", "sweep/10"]
+    assert "sim.step=10" in out and "progress=false" not in out and "hydra.job.num" not in out
+    table = pd.read_parquet(tmp_path / "catalog.parquet").set_index("path")
+    assert table.loc["sweep/3", "status"] == "damaged" and table.loc["sweep/3", "damaged"].startswith("run.json:")
+    assert table.loc["sweep/4", "status"] == "damaged" and "metrics.parquet: unreadable" in table.loc["sweep/4",
+                                                                                                   "damaged"]
+    assert table.loc["sweep/10", "pso_fuzzy_pid.ITAE"] == 0.5 and table.loc["sweep/2", "status"] == "complete"
+    assert f"{tmp_path / 'sweep' / '3'}: damaged (run.json:" in err and "sweep/4: damaged (metrics.parquet" in err
+
+
+def test_the_catalogue_says_how_to_print_every_row(tmp_path, capsys):
+    from analysis.runs import ROWS, main
+
+    for job in range(ROWS + 3):
+        fake_run(tmp_path / str(job), [f"seed={job}"], 0.5)
+    main([str(tmp_path)])
+    out = capsys.readouterr().out
+    assert f"{ROWS + 3} of {ROWS + 3} runs (3 rows not printed: --all prints every row)" in out
+    main([str(tmp_path), "--all"])
+    out = capsys.readouterr().out
+    assert [line.split()[0] for line in out.splitlines()[1:-1]] == [str(job) for job in range(ROWS + 3)]
+    assert "not printed" not in out

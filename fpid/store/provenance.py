@@ -11,7 +11,7 @@ import time
 from importlib import metadata
 from pathlib import Path
 
-from fpid.store.files import atomic_path
+from fpid.store.files import CHECKPOINT, atomic_path
 
 PACKAGES = ("fpid", "numpy", "scipy", "numba", "pandas", "pyarrow", "hydra-core", "mcap", "pymoo", "optuna")
 ROOT = Path(__file__).resolve().parents[2]  # the checkout (or, installed, the folder holding the package)
@@ -43,22 +43,53 @@ def package_versions() -> dict:
     return versions
 
 
+def command_line() -> list[str]:
+    """The command as typed: `python -m fpid.run ...` for a module run with -m, else the interpreter and argv."""
+    spec = getattr(sys.modules.get("__main__"), "__spec__", None)
+    if spec is not None and spec.name and not spec.name.endswith("__main__"):
+        return ["python", "-m", spec.name, *sys.argv[1:]]
+    return [sys.executable, *sys.argv]
+
+
+def previous_segments(path: Path) -> tuple[str | None, float, list[str]]:
+    """An unfinished run's first start, its summed wall time (s) and its earlier segments' starts, from run.json.
+
+    A run.json beside a checkpoint is this run's own earlier segment (a fresh or overwritten folder has neither).
+    """
+    if not (path.parent / CHECKPOINT).is_file():
+        return None, 0.0, []
+    try:
+        earlier = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None, 0.0, []
+    if not isinstance(earlier, dict) or not earlier.get("start"):
+        return None, 0.0, []
+    segments = list(earlier.get("segment_starts") or [earlier["start"]])
+    return earlier["start"], float(earlier.get("wall_s") or 0.0), segments
+
+
 class RunRecord:
-    """run.json of one run: written when it starts (status running) and again when it ends."""
+    """run.json of one run: written when it starts (status running) and again when it ends.
+
+    A resumed run keeps its first start, sums the wall time of its segments and lists each segment's start.
+    """
 
     def __init__(self, directory: Path, overrides: list[str]):
         self.path = Path(directory) / "run.json"
         self.started = time.time()
-        self.record = {"status": "running", "start": _stamp(self.started), "end": None, "wall_s": None,
-                       "command": [sys.executable, *sys.argv], "overrides": list(overrides), **code_version(),
-                       "python": platform.python_version(), "packages": dict(package_versions()),
+        first, self.earlier_wall, segments = previous_segments(self.path)
+        self.record = {"status": "running", "start": first or _stamp(self.started), "end": None, "wall_s": None,
+                       "segment_starts": [*segments, _stamp(self.started)],
+                       "command": command_line(), "executable": sys.executable, "overrides": list(overrides),
+                       **code_version(), "python": platform.python_version(), "packages": dict(package_versions()),
                        "host": socket.gethostname(), "pid": os.getpid()}
         self._write()
 
     def finish(self, status: str) -> None:
-        """Record the end: complete, interrupted or failed."""
+        """Record the end: complete, interrupted or failed; wall_s summed over every segment."""
         ended = time.time()
-        self.record.update(status=status, end=_stamp(ended), wall_s=round(ended - self.started, 3))
+        self.record.update(status=status, end=_stamp(ended),
+                           wall_s=round(self.earlier_wall + ended - self.started, 3))
         self._write()
 
     def _write(self) -> None:
