@@ -4,6 +4,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from analysis.common import helper_module
 from fpid.store.figures import STYLES, UNITS
 
 UNSTABLE = "not stable"  # the legend entry of the red crosses
@@ -76,3 +77,7 @@ def step_figure(table: pd.DataFrame, labels: dict):
     figure_legend(figure, axes)
     figure.tight_layout(rect=(0, 0, 1, 0.9))
     return figure
+
+
+if __name__ == "__main__":
+    helper_module("analysis.robustness_figures", "analysis.robustness", "the figures of analysis.robustness")

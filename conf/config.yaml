@@ -61,7 +61,8 @@ hydra:
                  scenarios, aggregate, cvar_alpha}
         bounds.{kp0, ki0, kd0, ke, kec, ku}    optimizer.{budget, constraints, ...}    plant.deviation.*
 
-      Analysis: python -m analysis.{calibrate, aggregate, robustness, optimizers, pareto, runs, open_choices} --help
+      Analysis: python -m analysis.{calibrate, aggregate, robustness, optimizers, pareto, runs, open_choices,
+                readme_tables} --help
       The composed config (--cfg job to print it):
       $CONFIG
   sweeper:  # Hydra's basic sweeper, composing one job per distinct group choice before launching, not every job
