@@ -14,6 +14,7 @@ from analysis.common import (
     find_runs,
     markdown_table,
     parse_value,
+    progress,
     report_errors,
     run_overrides,
     write_text,
@@ -50,7 +51,7 @@ def collect(sweep_dir) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
         if not all(isinstance(value, float) for value in column):
             values[key] = [str(value) for value in column]
     long_rows, curves = [], []
-    for index, (run, pairs) in enumerate(zip(runs, overrides)):
+    for index, (run, pairs) in enumerate(progress(list(zip(runs, overrides)), f"reading {sweep_dir}", "run")):
         labels = {key: values[key][index] for key in swept}
         key = run_key(Path(sweep_dir), run)
         seed = parse_value(pairs.get("seed", "0"))

@@ -25,6 +25,13 @@ def find_runs(sweep_dir) -> list[Path]:
     return runs
 
 
+def progress(items, description: str, unit: str):
+    """items with a tqdm bar on stderr (an analysis command is never silent for long)."""
+    from tqdm import tqdm
+
+    return tqdm(items, desc=description, unit=unit, file=sys.stderr, dynamic_ncols=True)
+
+
 def run_overrides(run_dir: Path) -> dict[str, str]:
     """The command-line overrides of a run, key -> value text (from .hydra/overrides.yaml)."""
     path = Path(run_dir) / ".hydra" / "overrides.yaml"

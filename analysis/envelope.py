@@ -6,7 +6,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from analysis.common import helper_module, markdown_table, variant
+from analysis.common import helper_module, markdown_table, progress, variant
 from fpid.names import EU, ITAE, NOMINAL, OS, PARAMETER_NAMES, SR, STABLE, TS
 from fpid.problem.problem import Problem
 from fpid.settings.compose import nominal_config
@@ -24,23 +24,28 @@ def cells(deviations=DEVIATIONS, steps=STEPS) -> list[dict]:
 
 
 def envelope_table(cfg, params: pd.DataFrame, deviations=DEVIATIONS, steps=STEPS, workers: int = 2) -> pd.DataFrame:
-    """One row per controller and cell: metrics, stable, feasible (against the baseline in that cell), ITAE ratio."""
-    grid = cells(deviations, steps)
-    changes = {"fitness.scenarios": grid, "sim.staircase": [], "workers": workers}
-    problem = Problem(variant(nominal_config(cfg), changes))
+    """One row per controller and cell: metrics, stable, feasible (against the baseline in that cell), ITAE ratio.
+
+    One kernel batch per step (a bar over them): each cell's numbers are those of one batch of every cell.
+    """
     X = params[list(PARAMETER_NAMES)].to_numpy(dtype=float)
-    with WorkerPool(problem, workers) as pool:
-        raw = pool(X)
     rows = []
-    for index, condition in enumerate(problem.scenario_index):
-        base = problem.condition_baselines[condition]
-        _, violation, diverged = problem.condition_scores(raw, condition)
-        for row, controller in enumerate(params.controller):
-            metrics = raw[row, condition]
-            rows.append({"controller": controller, **grid[index], "ITAE": metrics[ITAE], "Ts": metrics[TS],
-                         "OS": metrics[OS], "Eu": metrics[EU], "Sr": metrics[SR], "stable": bool(metrics[STABLE]),
-                         "feasible": bool(violation[row] == 0.0 and not diverged[row]),
-                         "ITAE_ratio": metrics[ITAE] / base[ITAE]})
+    for step in progress(steps, f"robustness: the whole envelope ({len(cells(deviations, steps))} cells)", "step"):
+        grid = cells(deviations, [step])
+        changes = {"fitness.scenarios": grid, "sim.staircase": [], "workers": workers}
+        problem = Problem(variant(nominal_config(cfg), changes))
+        with WorkerPool(problem, workers) as pool:
+            raw = pool(X)
+        for index, condition in enumerate(problem.scenario_index):
+            base = problem.condition_baselines[condition]
+            _, violation, diverged = problem.condition_scores(raw, condition)
+            for row, controller in enumerate(params.controller):
+                metrics = raw[row, condition]
+                rows.append({"controller": controller, **grid[index], "ITAE": metrics[ITAE], "Ts": metrics[TS],
+                             "OS": metrics[OS], "Eu": metrics[EU], "Sr": metrics[SR],
+                             "stable": bool(metrics[STABLE]), "feasible": bool(violation[row] == 0.0 and not
+                                                                                diverged[row]),
+                             "ITAE_ratio": metrics[ITAE] / base[ITAE]})
     return pd.DataFrame(rows)
 
 

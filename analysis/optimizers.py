@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from analysis.common import find_runs, markdown_table, report_errors, run_config, write_text
+from analysis.common import find_runs, markdown_table, progress, report_errors, run_config, write_text
 from fpid import store
 from fpid.names import PARAMETER_NAMES
 from fpid.settings.digest import settings_record
@@ -62,7 +62,7 @@ def collect(directories) -> tuple[pd.DataFrame, dict]:
     """Rows of every run below the directories and their curves, keyed by run path."""
     rows, curves = [], {}
     for directory in directories:
-        for run in find_runs(directory):
+        for run in progress(find_runs(directory), f"reading {directory}", "run"):
             row, curve = run_row(run)
             rows.append(row)
             curves[row["run"]] = curve

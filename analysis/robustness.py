@@ -12,6 +12,7 @@ import pandas as pd
 from analysis.common import (
     check_writable,
     markdown_table,
+    progress,
     report_errors,
     run_config,
     variant,
@@ -100,13 +101,12 @@ def robustness_table(cfg, params: pd.DataFrame, steps, parameters, deviations, d
                      staircase: list) -> pd.DataFrame:
     """Every controller over step x parameter x deviation, plus disturbance and staircase scenarios."""
     rows = []
-    for step in steps:
-        for parameter in parameters:
-            for deviation in deviations:
-                condition = variant(cfg, {"sim.step": float(step), "sim.staircase": [],
-                                          f"plant.deviation.{parameter}": float(deviation)})
-                rows += evaluate_condition(condition, params, {"scenario": "grid", "step": float(step),
-                                                               "parameter": parameter, "deviation": float(deviation)})
+    grid = [(step, parameter, deviation) for step in steps for parameter in parameters for deviation in deviations]
+    for step, parameter, deviation in progress(grid, "robustness: steps x plant deviations", "condition"):
+        condition = variant(cfg, {"sim.step": float(step), "sim.staircase": [],
+                                  f"plant.deviation.{parameter}": float(deviation)})
+        rows += evaluate_condition(condition, params, {"scenario": "grid", "step": float(step),
+                                                       "parameter": parameter, "deviation": float(deviation)})
     nominal = {"step": nominal_step(cfg), "parameter": "none", "deviation": 0.0}
     disturbed = variant(cfg, {f"sim.disturbance.{key}": value for key, value in disturbance.items()})
     band = disturbance_band(disturbed, params)
