@@ -248,3 +248,27 @@ def test_the_catalogue_says_how_to_print_every_row(tmp_path, capsys):
     out = capsys.readouterr().out
     assert [line.split()[0] for line in out.splitlines()[1:-1]] == [str(job) for job in range(ROWS + 3)]
     assert "not printed" not in out
+
+
+def test_beyond_four_conditions_each_metric_is_one_panel_with_the_conditions_along_x(tmp_path):
+    for job, step in enumerate((0.5, 1, 2, 3, 4, 5)):
+        fake_run(tmp_path / str(job), [f"seed={job}", f"sim.step={step}"], 0.5 + job)
+    long, _, swept = collect(tmp_path)
+    figure = strip_figure(long, swept)
+    assert len(figure.axes) == 5  # ITAE, Ts, OS, Eu, Sr
+    labels = [label.get_text() for label in figure.axes[-1].get_xticklabels()]
+    assert labels[0] == "step=0.5\n(1 run)" and len(labels) == 6
+
+
+def test_a_target_never_reached_reads_as_a_dash_with_a_plain_header():
+    import numpy as np
+
+    from analysis.common import markdown_table
+    from analysis.optimizers import summary, target_label
+
+    study = pd.DataFrame({"optimizer": "pso", "best J": [1.2, 1.3, 1.1], "ku": [0.0, 1.0, 3.0], "wall s": 1.0,
+                          "ask+tell share (median batch)": 0.01, target_label(1e-2): [np.nan, np.nan, 40.0],
+                          target_label(1e-3): [np.nan, np.nan, np.nan]})
+    text = markdown_table(summary(study))
+    assert "nan" not in text and "| — |" in text and "1+0.01" not in text and "within 1 % of J*" in text
+    assert "| 1/3 | 0/3 |" in text

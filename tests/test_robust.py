@@ -157,9 +157,11 @@ def test_a_robust_run_tunes_both_and_robustness_compares_them_over_the_envelope(
     from tests.test_app import SMALL, run_app
 
     directory = tmp_path / "robust"
-    result = run_app("+experiment=robust", *SMALL, "sim.duration=5", "figures=false", "traces=false",
+    shown = [item for item in SMALL if item != "progress=false"]  # with the bars
+    result = run_app("+experiment=robust", *shown, "sim.duration=5", "figures=false", "traces=false",
                      f"hydra.run.dir={directory}")
     assert "price of robustness" in result.stdout and "paper table" not in result.stdout
+    assert "pso, nominal twin: 100%" in result.stderr  # the twin's tuning has its own bar
     metrics = pd.read_parquet(directory / "metrics.parquet")
     assert list(metrics.controller) == ["pid", "fuzzy_pid", "pso_fuzzy_pid", "nominal_pso_fuzzy_pid"]
     assert metrics.nominal_J.notna().all() and metrics.stable.dtype == bool
