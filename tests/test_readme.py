@@ -1,9 +1,11 @@
 """Every command line the README documents is valid: its overrides compose and validate, its modules answer --help."""
 
 import re
+import runpy
 import shlex
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import pytest
@@ -64,13 +66,16 @@ def test_each_documented_run_composes_and_validates(command):
     Settings.parse(fpid.compose(experiment, overrides))
 
 
-@pytest.mark.e2e
 @pytest.mark.parametrize("module", sorted(set(MODULES) | set(ANALYSIS)))
-def test_each_documented_or_analysis_module_answers_help(module):
-    result = subprocess.run([sys.executable, "-m", module, "--help"], cwd=ROOT, capture_output=True, text=True,
-                            timeout=120)
-    assert result.returncode == 0, result.stderr[-2000:]
-    assert f"python -m {module}" in result.stdout
+def test_each_documented_or_analysis_module_answers_help(module, monkeypatch, capsys):
+    """As `python -m MODULE --help` runs it (runpy, as __main__), in this process: a process each cost 1.5 s."""
+    monkeypatch.setattr(sys, "argv", [module, "--help"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the module may be imported already: runpy says so
+        with pytest.raises(SystemExit) as stopped:
+            runpy.run_module(module, run_name="__main__", alter_sys=True)
+    assert stopped.value.code in (0, None), capsys.readouterr().err[-2000:]
+    assert f"python -m {module}" in capsys.readouterr().out
 
 
 def python_blocks(section: str) -> list[str]:
