@@ -1,13 +1,17 @@
 """Finding runs, reading their configs and overrides, writing reports atomically."""
 
+import argparse
+import math
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from fpid.settings.renamed import split_override
-from fpid.store.files import RunFileError, atomic_path
+from fpid.store.files import RunFileError, RunWriteError, atomic_path
 
 
 def find_runs(sweep_dir) -> list[Path]:
@@ -19,6 +23,13 @@ def find_runs(sweep_dir) -> list[Path]:
     if not runs:
         raise RunFileError(f"{sweep_dir}: no run directories (no metrics.parquet below it)")
     return runs
+
+
+def progress(items, description: str, unit: str):
+    """items with a tqdm bar on stderr (an analysis command is never silent for long)."""
+    from tqdm import tqdm
+
+    return tqdm(items, desc=description, unit=unit, file=sys.stderr, dynamic_ncols=True)
 
 
 def run_overrides(run_dir: Path) -> dict[str, str]:
@@ -63,10 +74,27 @@ def parse_value(text: str):
         return text
 
 
+def check_writable(folder: Path, command: str) -> None:
+    """RunWriteError naming folder's parent when nothing can be written there: checked before any work is done."""
+    parent = Path(folder).parent
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".write-check.", dir=parent))
+    except OSError as error:
+        raise RunWriteError(f"{parent}: cannot write there ({error.strerror or error}); {command} writes "
+                            f"{Path(folder).name}/ into it: copy the folder somewhere writable and give that") from None
+
+
 def write_text(text: str, path: Path) -> None:
     """Write a text file atomically."""
     with atomic_path(path) as temporary:
         Path(temporary).write_text(text)
+
+
+def cell(value) -> str:
+    """One table cell: a float to 4 significant digits, a missing value (NaN, None) as '—', else its text."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "—"
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
 
 
 def markdown_table(frame) -> str:
@@ -74,8 +102,7 @@ def markdown_table(frame) -> str:
     columns = [str(column) for column in frame.columns]
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for row in frame.itertuples(index=False):
-        cells = [f"{value:.4g}" if isinstance(value, float) else str(value) for value in row]
-        lines.append("| " + " | ".join(cells) + " |")
+        lines.append("| " + " | ".join(cell(value) for value in row) + " |")
     return "\n".join(lines)
 
 
@@ -86,3 +113,17 @@ def report_errors(command: str, action):
     except (ValueError, RunFileError) as error:
         print(f"{command}: error: {error}", file=sys.stderr)
         sys.exit(2)
+
+
+def helper_module(name: str, command: str, role: str, argv=None) -> None:
+    """`python -m analysis.NAME` of a module that is no command: --help says whose part it is; anything else exits 2."""
+    parser = argparse.ArgumentParser(prog=f"python -m {name}",
+                                     description=f"{name} is not a command of its own: {role}. Run python -m {command} "
+                                                 f"(python -m {command} --help).")
+    parser.parse_args(argv)
+    print(f"{name}: error: not a command of its own ({role}); run python -m {command}", file=sys.stderr)
+    sys.exit(2)
+
+
+if __name__ == "__main__":
+    helper_module("analysis.common", "analysis.runs", "the helpers every analysis command shares")

@@ -65,7 +65,7 @@ def test_a_figure_child_killed_by_a_signal_is_one_error_without_a_traceback(tmp_
     os.kill(worker.process.pid, signal.SIGTERM)
     worker.process.join(timeout=30)
     trace = pd.DataFrame(np.zeros((200_000, 9)), columns=list("trzeuckid"))  # more than a pipe holds
-    worker.draw({"pso_fuzzy_pid": trace}, pd.DataFrame({"J": [1.0]}), 200.0)
+    worker.draw({"pso_fuzzy_pid": trace}, pd.DataFrame({"J": [1.0]}), 200.0, None)
     with pytest.raises(RunFileError, match="the child drawing them was stopped by SIGTERM"):
         worker.finish()
     assert "Traceback" not in capfd.readouterr().err

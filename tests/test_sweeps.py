@@ -133,6 +133,9 @@ def test_robustness_command_line(one_run):
     table = pd.read_parquet(one_run / "robustness" / "robustness.parquet")
     assert sorted(table[table.scenario == "grid"].step.unique()) == [1.0, 2.0]
     assert sorted(table.deviation.unique()) == [-0.1, 0.0, 0.1]
+    written = result.stdout.strip().splitlines()[-1]
+    for path in (one_run / "robustness").iterdir():  # the closing line names every file written
+        assert path.name in written, path.name
 
 
 def test_open_choices_writes_one_row_per_alternative(tmp_path, monkeypatch):
@@ -220,4 +223,4 @@ def test_aggregate_figures_never_pool_conditions(tmp_path):
     long, curves, swept = collect(tmp_path)
     assert len(strip_figure(long, swept).axes) == 2 * 5  # a row of five metrics per condition
     labels = [line.get_label() for line in convergence_band_figure(curves, swept).axes[0].get_lines()]
-    assert labels == ["sim.step=2.0 (2 runs)", "sim.step=3.0 (1 runs)"]
+    assert labels == ["sim.step=2.0 (2 runs)", "sim.step=3.0 (1 run)"]

@@ -9,12 +9,15 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig
 
+from fpid.model.compiling import compile_notice
+from fpid.model.simd import BLOCKS
 from fpid.names import CONTROLLERS, KU, NOMINAL, STABLE, TS
 from fpid.problem import pareto, robust
 from fpid.problem.problem import Problem
 from fpid.settings.compose import group_option, nominal_config
 from fpid.settings.memory import check_disk
 from fpid.settings.options import MULTI_OBJECTIVE
+from fpid.store.captions import captions, console_names, tuned_label
 from fpid.store.checkpoint import checkpoint_size
 from fpid.store.drawing import FigureWorker
 from fpid.store.files import say
@@ -32,13 +35,45 @@ def controllers(problem: Problem, tuned: np.ndarray) -> dict[str, np.ndarray]:
     return {"pid": pid, "fuzzy_pid": problem.baseline.copy(), "pso_fuzzy_pid": np.asarray(tuned, dtype=float)}
 
 
-def progress_bar(total: int, name: str, enabled: bool):
-    """A tqdm bar over the optimizer's closed-loop evaluations (or None)."""
+def progress_bar(total: int, name: str, enabled: bool, done: int = 0):
+    """A tqdm bar over the optimizer's closed-loop evaluations (or None); done: evaluations a resume starts from."""
     if not enabled:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=name, unit="eval", file=sys.stderr, dynamic_ncols=True)
+    return tqdm(total=total, initial=done, desc=name, unit="eval", file=sys.stderr, dynamic_ncols=True)
+
+
+def reporter(bar):
+    """tune's on_batch: the bar's count, best J and feasibility after each batch (nothing without a bar)."""
+
+    def report(evaluations, best):
+        if bar is not None:
+            bar.n = evaluations
+            bar.set_postfix(best_J=f"{best.J:.4f}", feasible=bool(best.feasible))
+
+    return report
+
+
+def tune_with_bar(problem: Problem, workers: int, name: str, progress: bool) -> np.ndarray:
+    """The best parameters of problem's optimizer, tuned in a pool of workers with a bar named name (progress)."""
+    with WorkerPool(problem, workers) as pool:
+        bar = progress_bar(problem.settings.optimizer.budget, name, progress and problem.settings.optimizer.budget > 0)
+        try:
+            return tune(problem, evaluator=pool, on_batch=reporter(bar)).best_theta
+        finally:
+            if bar is not None:
+                bar.close()
+
+
+def given_beside(settings) -> dict:
+    """optimizer.budget = 0: the given controller beside what its source recorded (nothing beside it without one)."""
+    if settings.optimizer.budget != 0:
+        return {}
+    given = settings.given
+    if given is None or not given.recorded:
+        return {"pso_fuzzy_pid": None}
+    return {"pso_fuzzy_pid": (f"recorded in {given.source or 'its source'}:", given.recorded)}
 
 
 FRONT_STEPS = 5  # front points whose step responses are drawn
@@ -51,16 +86,15 @@ def eq7_optimum(cfg: DictConfig, workers: int) -> pd.Series:
     single = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
     single.optimizer = group_option("optimizer", "pso")
     problem = Problem(single)
-    with WorkerPool(problem, workers) as pool:
-        theta = tune(problem, evaluator=pool).best_theta
+    theta = tune_with_bar(problem, workers, "pso on eq. 7", bool(cfg.get("progress", True)))
     return pd.concat([pd.Series(theta, index=list(problem.names)), problem.evaluate(theta).iloc[0]])
 
 
 def tune_nominal(cfg: DictConfig, workers: int) -> tuple[np.ndarray, Problem]:
     """The best parameters of the same optimizer and seed on the nominal problem, and that problem."""
     problem = Problem(nominal_config(cfg))
-    with WorkerPool(problem, workers) as pool:
-        return tune(problem, evaluator=pool).best_theta, problem
+    name = f"{problem.settings.optimizer.name}, nominal twin"
+    return tune_with_bar(problem, workers, name, bool(cfg.get("progress", True))), problem
 
 
 def write_front(problem: Problem, result, directory: Path, draw: bool, eq7: pd.Series) -> None:
@@ -85,7 +119,7 @@ def write_front(problem: Problem, result, directory: Path, draw: bool, eq7: pd.S
     figures.save(figures.pareto_figure(front, evaluated, baseline, eq7, objectives),
                  directory / "figures" / "pareto.png")
     picks = np.unique(np.linspace(0, len(front) - 1, FRONT_STEPS).round().astype(int))
-    traces = {f"{objectives[0]} {front[objectives[0]].iloc[i]:.3g}, {objectives[1]} {front[objectives[1]].iloc[i]:.4g}":
+    traces = {", ".join(figures.metric_text(name, front[name].iloc[i]) for name in objectives):
               problem.simulate(front.loc[i, list(problem.names)].to_numpy(dtype=float)) for i in picks}
     figures.save(figures.front_steps_figure(traces), directory / "figures" / "pareto_steps.png")
 
@@ -103,10 +137,18 @@ def warn_about(problem: Problem, directory: Path) -> None:
             "by an unsettled response; lengthen sim.duration", sys.stderr)
 
 
+def compile_kernels(problem: Problem) -> None:
+    """Every kernel width and the traced kernel in this process, before the pool forks (a cold cache compiles here)."""
+    problem.raw_metrics(np.repeat(problem.baseline[None, :], sum(BLOCKS), axis=0), conditions=1)
+    problem.simulate(problem.baseline)
+
+
 def run(cfg: DictConfig, directory: Path) -> pd.DataFrame:
     """Tune and compare the three controllers, write every run file into directory; metrics back."""
     directory = Path(directory)
-    problem = Problem(cfg)
+    with compile_notice(lambda text: say(directory, f"fpid: {text}", sys.stderr)):
+        problem = Problem(cfg)
+        compile_kernels(problem)
     resume = bool(cfg.get("resume", False))
     if cfg.get("traces", True):
         controllers = len(CONTROLLERS) + bool(problem.scenario_index)  # a robust run adds its nominal twin
@@ -128,17 +170,12 @@ def _tune_and_write(cfg: DictConfig, directory: Path, problem: Problem, resume: 
     if size is not None:
         say(directory, f"fpid: resuming {directory} after batch {size[0]} ({size[1]} of {optimizer.budget} "
             "evaluations done)", sys.stderr)
-    bar = progress_bar(optimizer.budget, optimizer.name, bool(cfg.get("progress", True)))
-
-    def report(evaluations, best):
-        if bar is not None:
-            bar.n = evaluations
-            bar.set_postfix(best_J=f"{best.J:.4f}", feasible=bool(best.feasible))
-
     workers = problem.settings.workers
-    with WorkerPool(problem, workers) as pool:
+    with WorkerPool(problem, workers) as pool:  # started before the bar, so its first rate is the tuning's own
+        bar = progress_bar(optimizer.budget, optimizer.name, bool(cfg.get("progress", True)) and optimizer.budget > 0,
+                           size[1] if size is not None else 0)
         try:
-            result = tune(problem, evaluator=pool, checkpoint=directory, resume=resume, on_batch=report)
+            result = tune(problem, evaluator=pool, checkpoint=directory, resume=resume, on_batch=reporter(bar))
         finally:
             if bar is not None:
                 bar.close()
@@ -165,14 +202,20 @@ def _tune_and_write(cfg: DictConfig, directory: Path, problem: Problem, resume: 
     if cfg.get("traces", True) or drawing is not None:
         traces = {name: problem.simulate(parameters[name]) for name in names}
         if drawing is not None:  # the child draws while this process writes the other files
-            drawing.draw(traces, result.history, problem.settings.controller.u_max)
+            drawing.draw(traces, result.history, problem.settings.controller.u_max,
+                         captions(problem.settings, problem.stacked.commands[0]))
         if cfg.get("traces", True):
             write_traces(traces, directory / "traces.mcap")
     write_table(params, directory / "params.parquet")
     write_table(metrics, directory / "metrics.parquet")
     if drawing is not None:
         drawing.finish()
-    say(directory, comparison_table(metrics, params, paper_condition(problem.settings)))
+    names = console_names(problem.settings)
+    say(directory, comparison_table(metrics, params, paper_condition(problem.settings), names,
+                                    given_beside(problem.settings)))
+    if names:
+        say(directory, f"{names['pso_fuzzy_pid']}: {tuned_label(problem.settings)}; metrics.parquet and "
+            "params.parquet call this row pso_fuzzy_pid (the tuned row, whichever optimizer)")
     if robust_text is not None:
         say(directory, "robust tuning (J: the aggregate over fitness.scenarios; nominal J: the run's own condition "
             "only)\n" + robust_text)

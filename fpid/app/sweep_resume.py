@@ -12,9 +12,17 @@ from fpid.store.files import atomic_path
 SNAPSHOT = ".resume_snapshot.json"  # in the sweep dir: each job's .hydra files as the resumed sweep found them
 
 
+NEUTRAL = ("resume", "progress", "figures", "traces", "workers", "debug")  # change how a job runs, not its result
+
+
 def without_resume(overrides) -> list[str]:
-    """Overrides with any resume=... left out (the one override a resumed sweep adds)."""
+    """Overrides with any resume=... left out (a requeued job adds resume=true itself)."""
     return [text for text in overrides if split_override(text)[0] != "resume"]
+
+
+def result_overrides(overrides) -> list[str]:
+    """Overrides that shape a job's result: resume and the display and process flags (NEUTRAL) left out."""
+    return [text for text in overrides if split_override(text)[0].lstrip("+~") not in NEUTRAL]
 
 
 def job_status(job: Path) -> tuple[str | None, list[str]]:
@@ -59,7 +67,7 @@ def take_snapshot(sweep_dir: Path) -> int:
     for job in sorted(path for path in sweep_dir.iterdir() if (path / ".hydra").is_dir()):
         status, overrides = job_status(job)
         complete = status == "complete" and (job / "metrics.parquet").is_file()
-        jobs[job.name] = {"overrides": without_resume(overrides), "files": hydra_files(job), "complete": complete}
+        jobs[job.name] = {"overrides": result_overrides(overrides), "files": hydra_files(job), "complete": complete}
     with atomic_path(sweep_dir / SNAPSHOT) as temporary:
         Path(temporary).write_text(json.dumps(jobs))
     return sum(entry["complete"] for entry in jobs.values())
@@ -67,29 +75,46 @@ def take_snapshot(sweep_dir: Path) -> int:
 
 def snapshot_of(job: Path, sweep_dir: Path) -> dict | None:
     """A job's .hydra files as the resumed sweep found them (None when the snapshot does not hold it)."""
-    try:
-        jobs = json.loads((Path(sweep_dir) / SNAPSHOT).read_text())
-    except (OSError, ValueError):
-        return None
-    entry = jobs.get(Path(job).name)
+    entry = read_snapshot(sweep_dir).get(Path(job).name)
     return None if entry is None else entry["files"]
+
+
+def refusal(job: Path, completed: list[str], given) -> str | None:
+    """Why a complete job cannot be skipped under the overrides this sweep gives it (None: it can)."""
+    if completed == result_overrides(given):
+        return None
+    return (f"resume: {job} completed with the overrides {' '.join(completed)}, this sweep gives it "
+            f"{' '.join(result_overrides(given))} ({', '.join(NEUTRAL)} may differ); resume with the interrupted "
+            "sweep's command, or give another hydra.sweep.dir")
+
+
+def check_planned(sweep_dir: Path, planned: list[list[str]]) -> None:
+    """ValueError naming the first complete job whose result overrides differ from its planned ones (by job number)."""
+    for name, entry in read_snapshot(sweep_dir).items():
+        if entry.get("complete", True) and name.isdigit() and int(name) < len(planned):
+            reason = refusal(Path(sweep_dir) / name, entry["overrides"], planned[int(name)])
+            if reason:
+                raise ValueError(reason)
+
+
+def read_snapshot(sweep_dir: Path) -> dict:
+    """The snapshot's jobs by folder name ({} without one)."""
+    try:
+        return json.loads((Path(sweep_dir) / SNAPSHOT).read_text())
+    except (OSError, ValueError):
+        return {}
 
 
 def skip_if_complete(job: Path, sweep_dir: Path, overrides: list[str]) -> bool:
     """True for a job the snapshot holds as complete: its .hydra files are put back as they were.
 
-    ValueError when the complete job ran with other overrides than this sweep gives it.
+    ValueError when the complete job ran with other result-shaping overrides than this sweep gives it.
     """
-    try:
-        jobs = json.loads((Path(sweep_dir) / SNAPSHOT).read_text())
-    except (OSError, ValueError):
-        return False
-    entry = jobs.get(Path(job).name)
+    entry = read_snapshot(sweep_dir).get(Path(job).name)
     if entry is None or not entry.get("complete", True):
         return False
-    if entry["overrides"] != without_resume(overrides):
-        raise ValueError(f"resume: {job} completed with the overrides {' '.join(entry['overrides'])}, this sweep "
-                         f"gives it {' '.join(without_resume(overrides))}; resume with the interrupted sweep's "
-                         "exact command, or give another hydra.sweep.dir")
+    reason = refusal(Path(job), entry["overrides"], overrides)
+    if reason:
+        raise ValueError(reason)
     put_back(job, entry["files"])
     return True

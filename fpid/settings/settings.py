@@ -1,10 +1,11 @@
 """Settings: everything one run needs, parsed from a composed config and validated before any work starts."""
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from fpid.settings.fitness import FitnessSettings, parse_bounds
+from fpid.settings.given import GivenController, parse_given
 from fpid.settings.known import APP_KEYS, Recorder, unknown_key_error
 from fpid.settings.memory import check_memory
 from fpid.settings.options import OptimizerSettings
@@ -24,6 +25,7 @@ class Settings:
     bounds: np.ndarray = field(repr=False)
     seed: int = 0
     workers: int = 1
+    given: GivenController | None = None  # with optimizer.budget=0: the controller evaluated as the tuned row
 
     @classmethod
     def parse(cls, cfg) -> "Settings":
@@ -45,7 +47,8 @@ class Settings:
         cfg.get(APP_KEYS[0])
         check_memory(settings.sim.samples, 1 + len(settings.fitness.scenarios), settings.workers,
                      settings.optimizer.budget, flags["figures"], flags["traces"], cfg.get("memory_limit_gb"))
+        given = parse_given(cfg, settings.controller.baseline, settings.optimizer.budget)
         unread = cfg.unread()
         if unread:
             raise unknown_key_error(unread, sorted(cfg.read))
-        return settings
+        return settings if given is None else replace(settings, given=given)
