@@ -33,7 +33,7 @@ paper: $(STAMP)
 	$(PY) -m fpid.run +experiment=paper
 
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest -n 2 --dist loadfile
 
 bench: $(STAMP)
 	$(PY) -m fpid.bench

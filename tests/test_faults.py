@@ -215,11 +215,11 @@ def test_a_stopped_worker_is_found_replaced_and_its_chunk_evaluated_again(proble
 class Fragile(Problem):
     """A problem whose workers die on a marked particle (kp0 = -777)."""
 
-    def raw_metrics(self, X):
+    def raw_metrics(self, X, conditions=None):
         X = np.asarray(X, dtype=float).reshape(-1, 6)
         if np.any(X[:, 0] == -777.0) and os.getpid() != self.parent:
             os._exit(1)
-        return super().raw_metrics(X)
+        return super().raw_metrics(X, conditions)
 
 
 @pytest.mark.e2e

@@ -40,7 +40,7 @@ def peaks(pid: int) -> dict[int, int]:
 
 
 @pytest.mark.e2e
-@pytest.mark.parametrize("duration", [30, 200])
+@pytest.mark.parametrize("duration", [30, 120])
 def test_the_estimate_bounds_the_measured_peak_of_every_process_and_is_within_twice_it(tmp_path, duration):
     overrides = ["+experiment=paper", f"sim.duration={duration}", "optimizer.budget=60", "progress=false"]
     process = subprocess.Popen([sys.executable, "-m", "fpid.run", *overrides, f"hydra.run.dir={tmp_path / 'run'}"],

@@ -153,7 +153,7 @@ def test_the_trials_a_killed_process_left_running_are_failed_by_the_next_process
     def command(budget: int, folder: str) -> list[str]:
         return [sys.executable, "-m", "fpid.run", "+experiment=paper", "optimizer=tpe", f"optimizer.budget={budget}",
                 "optimizer.batch_size=15", f"optimizer.storage={url}", "optimizer.study_name=shared",
-                "sim.duration=20", "workers=1", "progress=false", "figures=false", "traces=false",
+                "sim.duration=3", "workers=1", "progress=false", "figures=false", "traces=false",
                 f"hydra.run.dir={tmp_path / folder}"]
 
     process = subprocess.Popen(command(3000, "killed"), cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,

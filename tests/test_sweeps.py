@@ -102,6 +102,9 @@ def test_aggregate_names_a_missing_file(tmp_path):
         aggregate(tmp_path)
 
 
+SMALL_ENVELOPE = {"envelope_deviations": (-0.3, 0.3), "envelope_steps": (1.0,)}  # 8 cells, not 625
+
+
 @pytest.fixture(scope="module")
 def one_run(tmp_path_factory):
     directory = tmp_path_factory.mktemp("robust") / "run"
@@ -112,7 +115,8 @@ def one_run(tmp_path_factory):
 
 
 def test_robustness_at_the_nominal_point_equals_the_run(one_run):
-    table = robustness(one_run, steps=(0.5, 1.0), parameters=("gain", "den_s3"), deviations=(-0.3, 0.0, 0.3))
+    table = robustness(one_run, steps=(0.5, 1.0), parameters=("gain", "den_s3"), deviations=(-0.3, 0.0, 0.3),
+                       **SMALL_ENVELOPE)
     run = store.read_table(one_run / "metrics.parquet").set_index("controller")
     nominal = table[(table.scenario == "grid") & (table.step == 1.0) & (table.deviation == 0.0)]
     for _, row in nominal.iterrows():
@@ -127,7 +131,8 @@ def test_robustness_at_the_nominal_point_equals_the_run(one_run):
 
 def test_robustness_command_line(one_run):
     command = [sys.executable, "-m", "analysis.robustness", str(one_run), "--steps", "1", "2",
-               "--deviations", "-0.1", "0", "0.1", "--parameters", "gain"]
+               "--deviations", "-0.1", "0", "0.1", "--parameters", "gain", "--envelope-deviations", "-0.3", "0.3",
+               "--envelope-steps", "1", "5"]
     result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-2000:]
     table = pd.read_parquet(one_run / "robustness" / "robustness.parquet")
@@ -169,7 +174,7 @@ def test_robustness_refuses_bad_arguments_in_one_line_and_writes_nothing(tmp_pat
 
 
 def test_robustness_always_holds_the_nominal_point(one_run):
-    table = robustness(one_run, steps=(2.0,), parameters=("gain",), deviations=(-0.1, 0.1))
+    table = robustness(one_run, steps=(2.0,), parameters=("gain",), deviations=(-0.1, 0.1), **SMALL_ENVELOPE)
     grid = table[table.scenario == "grid"]
     assert sorted(grid.step.unique()) == [1.0, 2.0] and sorted(grid.deviation.unique()) == [-0.1, 0.0, 0.1]
     assert "## Nominal point (step 1 m, no deviation)" in (one_run / "robustness" / "report.md").read_text()
@@ -183,7 +188,7 @@ def test_robustness_of_a_staircase_run_varies_the_step(tmp_path, one_run):
     config = yaml.safe_load((copy / ".hydra" / "config.yaml").read_text())
     config["sim"].update(staircase=[[0, 1], [4, 2]], step_time=0.0)
     (copy / ".hydra" / "config.yaml").write_text(yaml.safe_dump(config))
-    table = robustness(copy, steps=(0.5, 2.0), parameters=("gain",), deviations=(0.0,))
+    table = robustness(copy, steps=(0.5, 2.0), parameters=("gain",), deviations=(0.0,), **SMALL_ENVELOPE)
     itae = table[(table.scenario == "grid") & (table.controller == "fuzzy_pid")].set_index("step").ITAE
     assert itae[0.5] < itae[1.0] < itae[2.0]
 

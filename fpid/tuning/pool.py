@@ -27,10 +27,10 @@ def _serve(problem, connection, parent: int) -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # the parent stops a worker at once with SIGTERM
     die_with_parent(parent)
     block = np.tile(problem.baseline, (WARM_UP, 1))
-    problem.raw_metrics(block)  # every kernel width compiled or loaded from numba's cache, before any time limit
+    problem.raw_metrics(block, conditions=1)  # every kernel width compiled or loaded, before any time limit
     started = time.perf_counter()
-    problem.raw_metrics(block)
-    connection.send((time.perf_counter() - started) / WARM_UP)  # ready, and the seconds a particle took
+    problem.raw_metrics(block, conditions=1)
+    connection.send((time.perf_counter() - started) / WARM_UP)  # ready, and the seconds a particle took (1 condition)
     while True:
         X = connection.recv()
         if X is None:
@@ -101,7 +101,7 @@ class WorkerPool:
         except (EOFError, OSError):
             self.terminate()
             raise WorkerError("a worker died while starting (out of memory?)") from None
-        speed = seconds / self._steps(1)
+        speed = seconds / self._steps(1, conditions=1)
         self.step_seconds = speed if self.step_seconds is None else max(self.step_seconds, speed)
 
     def __call__(self, X: np.ndarray) -> np.ndarray:
@@ -166,9 +166,9 @@ class WorkerPool:
         parts = [self.problem.raw_metrics(X[start:start + piece]) for start in range(0, X.shape[0], piece)]
         return np.concatenate(parts) if len(parts) > 1 else parts[0]
 
-    def _steps(self, particles: int) -> int:
+    def _steps(self, particles: int, conditions: int | None = None) -> int:
         """Particle-steps the kernel runs for this many particles (samples x conditions each)."""
-        return particles * self.problem.settings.sim.samples * self.problem.conditions
+        return particles * self.problem.settings.sim.samples * (conditions or self.problem.conditions)
 
     def _expected(self, chunk: np.ndarray) -> float:
         """Seconds one chunk should take at the measured speed."""
