@@ -141,7 +141,7 @@ def test_the_run_catalogue(run_dir, tmp_path):
 
 
 @pytest.mark.parametrize("command, expected", [
-    (["fpid.run", "--help"], ["Examples", "optimizer: cmaes, de, ga, nsga2, pso, random, tpe", "bounds.{kp0"]),
+    (["fpid.run", "--help"], ["Examples", "optimizer: cmaes, de, de_cma, ga, nsga2, pso, random, tpe", "bounds.{kp0"]),
     (["analysis.aggregate", "--help"], ["usage: python -m analysis.aggregate"]),
     (["analysis.runs", "--help"], ["usage: python -m analysis.runs", "--where"]),
 ])

@@ -160,8 +160,48 @@ def pareto_options(section: Mapping) -> ParetoOptions:
                          include_baseline=boolean(section, "include_baseline", "optimizer", True))
 
 
+@dataclass(frozen=True)
+class DeCmaOptions:
+    """DE then CMA-ES hops: the DE phase's evaluations and DE's options, each hop's population, size and steps."""
+
+    de_evaluations: int = 1530
+    pop_size: int = 30
+    include_baseline: bool = True
+    variant: str = "DE/rand/1/bin"
+    crossover: float = 0.9
+    weight: float = 0.8
+    hop_popsize: int = 12
+    hop_evaluations: int = 1200
+    steps: tuple = (0.1, 0.03, 0.2, 0.01)
+
+
+def de_cma_options(section: Mapping) -> DeCmaOptions:
+    """Validated de_cma options (conf/optimizer/de_cma.yaml)."""
+    default = DeCmaOptions()
+    steps = section.get("steps", default.steps)
+    if not isinstance(steps, (list, tuple)) or not steps:
+        raise ValueError(f"optimizer.steps: expected a list of initial steps (fractions of each range), got {steps!r}")
+    steps = tuple(number({"step": step}, "step", f"optimizer.steps[{index}]", above=0.0)
+                  for index, step in enumerate(steps))
+    options = DeCmaOptions(
+        de_evaluations=_count(section, "de_evaluations", minimum=0, default=default.de_evaluations),
+        pop_size=_count(section, "pop_size", minimum=4, default=default.pop_size),
+        include_baseline=boolean(section, "include_baseline", "optimizer", default.include_baseline),
+        variant=str(section.get("variant", default.variant)),
+        crossover=number(section, "crossover", "optimizer", minimum=0.0, default=default.crossover),
+        weight=number(section, "weight", "optimizer", minimum=0.0, default=default.weight),
+        hop_popsize=_count(section, "hop_popsize", minimum=2, default=default.hop_popsize),
+        hop_evaluations=_count(section, "hop_evaluations", default=default.hop_evaluations),
+        steps=steps,
+    )
+    if options.hop_evaluations < options.hop_popsize:
+        raise ValueError(f"optimizer.hop_evaluations: expected at least optimizer.hop_popsize = {options.hop_popsize} "
+                         f"(one generation), got {options.hop_evaluations}")
+    return options
+
+
 PARSERS = {"pso": pso_options, "de": population_options, "ga": population_options, "cmaes": cmaes_options,
-           "tpe": tpe_options, "random": random_options, "nsga2": pareto_options}
+           "tpe": tpe_options, "random": random_options, "nsga2": pareto_options, "de_cma": de_cma_options}
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,8 @@ def make_optimizer(problem: Problem, generator: np.random.Generator) -> Optimize
         from fpid.tuning.optimizers.swarm import ParticleSwarm as kind
     elif settings.name in ("de", "ga", "cmaes", "nsga2"):
         from fpid.tuning.optimizers.pymoo_algorithms import PymooAlgorithm as kind
+    elif settings.name == "de_cma":
+        from fpid.tuning.optimizers.de_cma import DeCma as kind
     elif settings.name == "tpe":
         from fpid.tuning.optimizers.optuna_tpe import TreeParzen as kind
     else:

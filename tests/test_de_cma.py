@@ -1,0 +1,105 @@
+"""optimizer=de_cma: DE then CMA-ES hops through the one loop; pycma's BoundTransform asks, replay, budgets."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import fpid
+from fpid import store
+from fpid.tuning.optimizers import make_optimizer
+
+SMALL = ["optimizer=de_cma", "optimizer.pop_size=8", "optimizer.de_evaluations=24", "optimizer.hop_popsize=8",
+         "optimizer.hop_evaluations=32", "sim.duration=2", "workers=1", "seed=4"]
+
+
+def config(budget: int, *extra):
+    """A short paper problem: three DE generations of 8, then hops of four CMA-ES generations of 8."""
+    return fpid.compose("paper", [f"optimizer.budget={budget}", *SMALL, *extra])
+
+
+class Stop(Exception):
+    """Raised by a progress callback to interrupt a run."""
+
+
+def test_de_then_hops_spend_exactly_the_budget_in_the_bounds():
+    result = fpid.tune(config(100))
+    history = result.history
+    assert len(history) == 100 and (history.optimizer == "de_cma").all()
+    assert history.groupby("iteration").size().tolist() == [8] * 12 + [4]  # the last batch cut by the budget
+    assert result.best_J == history.J.min()
+    lower, upper = fpid.Problem(config(100)).bounds.T
+    X = history[list(fpid.Problem.names)].to_numpy()
+    assert np.all((X >= lower) & (X <= upper))
+
+
+def test_a_long_run_read_at_a_shorter_budget_is_the_shorter_run():
+    short, long = fpid.tune(config(56)).history, fpid.tune(config(104)).history
+    pd.testing.assert_frame_equal(long.iloc[:56], short)
+
+
+def test_the_global_random_state_is_neither_used_nor_touched():
+    np.random.seed(1)
+    first = fpid.tune(config(64)).history
+    state = np.random.get_state()
+    np.random.seed(2)
+    np.random.rand(5)
+    second = fpid.tune(config(64)).history
+    pd.testing.assert_frame_equal(first, second)
+    np.random.seed(1)
+    fpid.tune(config(64))
+    assert all(np.array_equal(a, b) for a, b in zip(np.random.get_state(), state))
+
+
+def test_an_interrupted_run_resumes_bit_for_bit(tmp_path):
+    cfg = config(100)
+    straight = fpid.tune(cfg)
+
+    def stop_in_the_hops(evaluations, best):
+        if evaluations >= 56:
+            raise Stop
+
+    with pytest.raises(Stop):
+        fpid.tune(cfg, checkpoint=tmp_path, on_batch=stop_in_the_hops)
+    assert 56 <= sum(len(batch) for batch in store.read_checkpoint(tmp_path).batches) < 100
+    resumed = fpid.tune(cfg, checkpoint=tmp_path, resume=True)
+    pd.testing.assert_frame_equal(resumed.history, straight.history)
+
+
+def test_a_hop_asks_what_pycma_with_bound_transform_asks():
+    """The hop's vectorised box mapping against pycma's own BoundTransform, the start on two bounds, bit for bit."""
+    import cma
+
+    problem = fpid.Problem(config(1000, "optimizer.de_evaluations=0", "optimizer.hop_popsize=12",
+                                  "optimizer.hop_evaluations=600", "optimizer.steps=[0.2]"))
+    problem.baseline[0], problem.baseline[1] = problem.bounds[0, 1], problem.bounds[1, 0]  # kp0 on top, ki0 at 0
+    adapter = make_optimizer(problem, np.random.default_rng(7))
+    twin = np.random.Generator(type(adapter.sampling.bit_generator)())
+    twin.bit_generator.state = adapter.sampling.bit_generator.state
+    start = adapter.best_unit.copy()
+    assert start[0] == 1.0 and start[1] == 0.0
+    official = cma.CMAEvolutionStrategy(start, 0.2, {
+        "popsize": 12, "bounds": [0, 1], "BoundaryHandler": cma.BoundTransform, "seed": np.nan,
+        "randn": lambda *shape: twin.standard_normal(shape), "verbose": -9, "verb_log": 0, "verb_disp": 0})
+    target = np.array([1.0, 0.0, 0.4, 0.2, 0.03, 0.97])
+    for _ in range(50):
+        X = adapter.ask()
+        U = np.array(official.ask())
+        np.testing.assert_array_equal(adapter.unit, U)
+        lower, upper = problem.bounds.T
+        np.testing.assert_array_equal(X, np.clip(lower + U * (upper - lower), lower, upper))
+        J = np.floor(1e3 * np.sum((U - target) ** 2, axis=1)) / 1e3 + 1e-6 * U[:, 2]  # a staircase
+        adapter.tell({"J": J})
+        official.tell(list(U), J.tolist())
+    assert adapter.hops == 1
+
+
+@pytest.mark.parametrize("override, message", [
+    ("optimizer.steps=[]", "optimizer.steps: expected a list"),
+    ("optimizer.steps=[0.1,0]", r"optimizer.steps\[1\].step: expected a number > 0"),
+    ("optimizer.hop_evaluations=4", "optimizer.hop_evaluations: expected at least optimizer.hop_popsize = 8"),
+    ("optimizer.de_evaluations=-1", "optimizer.de_evaluations: expected a number >= 0"),
+    ("optimizer.constraints=feasibility_first", "optimizer.constraints: de_cma supports only penalty"),
+])
+def test_bad_options_name_their_key(override, message):
+    with pytest.raises(ValueError, match=message):
+        fpid.Problem(config(100, override))
