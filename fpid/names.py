@@ -3,9 +3,10 @@
 PARAMETER_NAMES = ("kp0", "ki0", "kd0", "ke", "kec", "ku")
 KP0, KI0, KD0, KE, KEC, KU = range(len(PARAMETER_NAMES))  # their columns in theta (n, 6)
 
-# The kernel's raw metrics (n, conditions, 8), by column: read them by these indices, never by number.
-RAW_METRICS = ("ITAE", "Ts", "OS", "Eu", "Sr", "diverged", "TV", "stable")
-ITAE, TS, OS, EU, SR, DIVERGED, TV, STABLE = range(len(RAW_METRICS))
+# The kernel's raw metrics (n, conditions, 9), by column: read them by these indices, never by number.
+# Sr_soft: Sr with each held sample weighted by how far |u| is into the band [saturation level, u_max], 0..1
+RAW_METRICS = ("ITAE", "Ts", "OS", "Eu", "Sr", "diverged", "TV", "stable", "Sr_soft")
+ITAE, TS, OS, EU, SR, DIVERGED, TV, STABLE, SR_SOFT = range(len(RAW_METRICS))
 
 METRIC_COLUMNS = ("ITAE", "Ts", "OS", "Eu", "Sr")  # the paper's five
 METRIC_NAMES = (*METRIC_COLUMNS, "TV")  # with rudder travel

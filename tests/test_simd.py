@@ -11,7 +11,7 @@ import fpid
 from fpid.model.fuzzy import build_slot_table, pack_corners, set_constants
 from fpid.model.kernel import closed_loop
 from fpid.model.simd import BLOCKS, SIXTH, blocks, fast_metrics
-from fpid.names import TRACE_FIELDS
+from fpid.names import RAW_METRICS, SR, SR_SOFT, TRACE_FIELDS
 
 
 def reference_and_fast(problem, X) -> tuple[np.ndarray, np.ndarray]:
@@ -34,6 +34,9 @@ def random_particles(problem, count: int, seed: int = 0) -> np.ndarray:
 def test_random_paper_particles_are_bit_identical(problem):
     reference, fast = reference_and_fast(problem, random_particles(problem, 1024))
     np.testing.assert_array_equal(fast, reference)
+    soft, counted = reference[:, 0, SR_SOFT], reference[:, 0, SR]
+    assert fast.shape[2] == len(RAW_METRICS) == 9 and np.all(soft <= counted)  # the soft share is compared too
+    assert np.sum((soft > 0) & (soft < counted)) > 100  # partly saturated samples in most particles
 
 
 def test_diverging_particles_are_bit_identical():
@@ -44,6 +47,20 @@ def test_diverging_particles_are_bit_identical():
     reference, fast = reference_and_fast(problem, X)
     assert reference[:, 0, 5].sum() > 10 and (reference[:, 0, 5] == 0).sum() > 0
     np.testing.assert_array_equal(fast, reference)
+
+
+@pytest.mark.parametrize("overrides", [["fitness.saturation_fraction=1.0"], ["fitness.saturation_fraction=1.2"],
+                                       ["fitness.saturation_fraction=0.5", "sim.step=5"]])
+def test_the_soft_share_without_a_band_is_the_count_in_both_kernels(overrides):
+    """At a level of u_max or above there is no band: Sr_soft is Sr's count; with a wide band it is bit-identical too."""
+    problem = fpid.Problem(fpid.compose("paper", overrides))
+    X = np.vstack([problem.baseline, random_particles(problem, BLOCKS[0] + 9, 6)])
+    reference, fast = reference_and_fast(problem, X)
+    np.testing.assert_array_equal(fast, reference)
+    if problem.settings.fitness.saturation_fraction >= 1.0:
+        np.testing.assert_array_equal(reference[..., SR_SOFT], reference[..., SR])
+    else:
+        assert np.all(reference[..., SR_SOFT] <= reference[..., SR]) and np.any(reference[..., SR_SOFT] > 0)
 
 
 @pytest.mark.parametrize("overrides", [
@@ -86,7 +103,7 @@ def test_partial_blocks_give_the_same_rows(problem, count):
 def test_another_plant_order_falls_back_to_the_reference():
     problem = fpid.Problem(fpid.compose("paper", ["plant.den=[1.0,10.0997,8.3879,0.0]", "plant.num=[5.226,35.2459]",
                                                  "~plant.deviation.den_s3"]))
-    assert not problem.fast and problem.raw_metrics(problem.baseline).shape == (1, 1, 8)
+    assert not problem.fast and problem.raw_metrics(problem.baseline).shape == (1, 1, len(RAW_METRICS))
 
 
 def test_built_in_set_constants_are_the_fuzzy_layers():
@@ -107,7 +124,7 @@ def test_any_rule_table_is_bit_identical(problem, seed):
     X = random_particles(problem, 3 * BLOCKS[0] - 5, seed)
     c = problem.stacked
     plants, signals = (c.A, c.B, c.C), (c.commands, c.references, c.disturbances, problem.noise)
-    fast, reference = np.zeros((X.shape[0], 1, 8)), np.zeros((X.shape[0], 1, 8))
+    fast, reference = np.zeros((X.shape[0], 1, len(RAW_METRICS))), np.zeros((X.shape[0], 1, len(RAW_METRICS)))
     fast_metrics(X, *plants, pack_corners(rules), *problem.kernel_settings, *signals, metrics=fast)
     closed_loop(X, *plants, build_slot_table(rules), *problem.kernel_settings, *signals, reference,
                 np.zeros((0, 0, len(TRACE_FIELDS))))

@@ -6,7 +6,7 @@ import numpy as np
 from numba import njit
 
 from fpid.model.fuzzy import infer_scalar
-from fpid.names import DIVERGED, EU, ITAE, OS, SR, STABLE, TS, TV
+from fpid.names import DIVERGED, EU, ITAE, OS, SR, SR_SOFT, STABLE, TS, TV
 
 DIVERGENCE_BOUND = 1e6
 COMMAND_BOUND = 1e300  # an unsaturated command beyond this (or NaN) counts as divergence
@@ -42,6 +42,18 @@ def integrate(integral, error, raw, u, u_max, ki, dt, back_calculation, tracking
 
 
 @njit(cache=True, inline="always")
+def saturation_depth(size, level, band):
+    """How far |u| = size is into the band from level to u_max (band = u_max - level), clipped to 0..1.
+
+    1 exactly at u_max (band / band), so it counts a fully saturated sample as Sr does; with no band
+    (saturation_fraction >= 1) it is Sr's count, 1 at or above the level. No branch: the SIMD kernel inlines it.
+    """
+    depth = min(max((size - level) / (band if band > 0.0 else 1.0), 0.0), 1.0)
+    counted = 1.0 if size >= level else 0.0
+    return depth if band > 0.0 else counted
+
+
+@njit(cache=True, inline="always")
 def command_scale(measured, settling_band):
     """Final command (m), its size for OS (m), the settling band (m), its sign and the divergence bound (m)."""
     final = measured[measured.shape[0] - 1]
@@ -50,9 +62,9 @@ def command_scale(measured, settling_band):
 
 
 @njit(cache=True, inline="always")
-def final_metrics(row, itae, peak, energy, travel, saturated, diverged, last_outside, error_outside, error_after,
-                  crossings, band, scale, dt, n_samples, tail_start):
-    """The eight raw metrics (fpid.names.RAW_METRICS) of one particle into row (8,) from its accumulators."""
+def final_metrics(row, itae, peak, energy, travel, saturated, soft, diverged, last_outside, error_outside,
+                  error_after, crossings, band, scale, dt, n_samples, tail_start):
+    """The nine raw metrics (fpid.names.RAW_METRICS) of one particle into row (9,) from its accumulators."""
     unsettled = diverged or last_outside == n_samples - 1
     if unsettled:
         settling = (n_samples - 1) * dt
@@ -69,6 +81,7 @@ def final_metrics(row, itae, peak, energy, travel, saturated, diverged, last_out
     row[DIVERGED] = 1.0 if diverged else 0.0
     row[TV] = travel
     row[STABLE] = 0.0 if unsettled or oscillating else 1.0
+    row[SR_SOFT] = soft / (n_samples - 1)
 
 
 @njit(cache=True)
@@ -77,7 +90,7 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
                 metrics, traces):
     """Simulate theta (n, 6) in S scenarios (A (S, m, m), B and C (S, m), command, reference and disturbance (S, N)).
 
-    The controller tracks command[s] and sees noise (N,); the metrics measure reference[s]. Metrics (n, S, 8) out;
+    The controller tracks command[s] and sees noise (N,); the metrics measure reference[s]. Metrics (n, S, 9) out;
     traces (n | 0, N, 9) out for scenario 0.
     """
     n_particles = theta.shape[0]
@@ -86,6 +99,7 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
     n_states = A.shape[1]
     record = traces.shape[0] == n_particles
     saturation_level = saturation_fraction * u_max
+    saturation_band = u_max - saturation_level
     tail_start = n_samples - 1 - int(TAIL_SHARE * (n_samples - 1))
     filter_gain = 1.0 / (filter_time + dt)
     corrections = np.zeros((LANES, 3))
@@ -99,6 +113,7 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
     travel = np.zeros(LANES)
     held = np.zeros(LANES)  # the last held rudder command; 0 at rest before t = 0
     saturated = np.zeros(LANES, dtype=np.int64)
+    soft = np.zeros(LANES)
     peak = np.zeros(LANES)
     last_outside = np.zeros(LANES, dtype=np.int64)
     error_outside = np.zeros(LANES)
@@ -123,6 +138,7 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
                 travel[lane] = 0.0
                 held[lane] = 0.0
                 saturated[lane] = 0
+                soft[lane] = 0.0
                 peak[lane] = 0.0
                 last_outside[lane] = -1
                 error_outside[lane] = 0.0
@@ -201,6 +217,7 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
                     held[lane] = u
                     if abs(u) >= saturation_level:
                         saturated[lane] += 1
+                    soft[lane] += saturation_depth(abs(u), saturation_level, saturation_band)
                     drive = u + drive_extra[k]
                     for i in range(n_states):
                         acc = Bs[i] * drive
@@ -211,5 +228,5 @@ def closed_loop(theta, A, B, C, table, scales, dt, u_max, filter_time, saturatio
                         x[lane, i] = x_next[i]
             for lane in range(lanes):
                 final_metrics(metrics[first + lane, s], itae[lane], peak[lane], energy[lane], travel[lane],
-                              saturated[lane], diverged[lane], last_outside[lane], error_outside[lane],
+                              saturated[lane], soft[lane], diverged[lane], last_outside[lane], error_outside[lane],
                               error_after[lane], crossings[lane], band, scale, dt, n_samples, tail_start)

@@ -17,7 +17,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from fpid.model.fuzzy import CORNER_BITS
-from fpid.model.kernel import COMMAND_BOUND, TAIL_SHARE, command_scale, final_metrics
+from fpid.model.kernel import COMMAND_BOUND, TAIL_SHARE, command_scale, final_metrics, saturation_depth
 
 BLOCKS = (32, 16, 8)  # particles per block, widest first; 8 doubles are one AVX-512 register
 STATES = 4  # plant states, a compile-time constant: a plant of another order uses the reference kernel
@@ -110,7 +110,7 @@ def compiled_kernel(block: int):
     def fast_closed_loop(theta, A, B, C, packed, scales, dt, u_max, filter_time, saturation_fraction,
                          settling_band, derivative_kick, back_calculation, tracking_time, command, reference,
                          disturbance, noise, metrics):
-        """Metrics (n, S, 8) of theta (n, 6) in S scenarios of a 4-state plant, as closed_loop computes them.
+        """Metrics (n, S, 9) of theta (n, 6) in S scenarios of a 4-state plant, as closed_loop computes them.
 
         packed: `fpid.model.fuzzy.pack_corners(rules)`; `block` particles at a time.
         """
@@ -118,6 +118,7 @@ def compiled_kernel(block: int):
         n_scenarios = reference.shape[0]
         n_samples = reference.shape[1]
         saturation_level = saturation_fraction * u_max
+        saturation_band = u_max - saturation_level
         tail_start = n_samples - 1 - int(TAIL_SHARE * (n_samples - 1))
         filter_gain = 1.0 / (filter_time + dt)
         mask, corner = np.int32((1 << CORNER_BITS) - 1), np.int32(CORNER_BITS)
@@ -130,7 +131,7 @@ def compiled_kernel(block: int):
         x = _floats(STATES, block)
         integral, rate, error_previous = _floats(1, block), _floats(1, block), _floats(1, block)
         itae, energy, travel = _floats(1, block), _floats(1, block), _floats(1, block)
-        held, peak = _floats(1, block), _floats(1, block)
+        held, peak, soft = _floats(1, block), _floats(1, block), _floats(1, block)
         error_outside, error_after = _floats(1, block), _floats(1, block)
         weighted_previous, sign_previous = _floats(1, block), _floats(1, block)
         saturated, last_outside = _integers(1, block), _integers(1, block)
@@ -165,6 +166,7 @@ def compiled_kernel(block: int):
                     travel[lane] = 0.0
                     held[lane] = 0.0
                     peak[lane] = 0.0
+                    soft[lane] = 0.0
                     error_outside[lane] = 0.0
                     error_after[lane] = 0.0
                     weighted_previous[lane] = 0.0
@@ -280,6 +282,8 @@ def compiled_kernel(block: int):
                         travel[lane] = travel[lane] + abs(u - held[lane]) if moving else travel[lane]
                         held[lane] = u if moving else held[lane]
                         saturated[lane] += 1 if moving & (abs(u) >= saturation_level) else 0
+                        depth = saturation_depth(abs(u), saturation_level, saturation_band)
+                        soft[lane] = soft[lane] + depth if moving else soft[lane]
                         drive[lane] = u + drive_extra[k]
                         live[lane] = 1 if moving else 0
                     for lane in range(block):
@@ -296,8 +300,9 @@ def compiled_kernel(block: int):
                         x[3 * block + lane] = n3 if keep else x3
                 for lane in range(active):
                     final_metrics(metrics[first + lane, s], itae[lane], peak[lane], energy[lane], travel[lane],
-                                  saturated[lane], diverged[lane] == 1, last_outside[lane], error_outside[lane],
-                                  error_after[lane], crossings[lane], band, scale, dt, n_samples, tail_start)
+                                  saturated[lane], soft[lane], diverged[lane] == 1, last_outside[lane],
+                                  error_outside[lane], error_after[lane], crossings[lane], band, scale, dt, n_samples,
+                                  tail_start)
 
 
     return fast_closed_loop
@@ -307,7 +312,7 @@ KERNELS = {block: compiled_kernel(block) for block in BLOCKS}
 
 
 def fast_metrics(theta, A, B, C, packed, *settings, metrics) -> None:
-    """The kernel over theta (n, 6) into metrics (n, S, 8), in the runs of `blocks(n)`.
+    """The kernel over theta (n, 6) into metrics (n, S, 9), in the runs of `blocks(n)`.
 
     settings: fast_closed_loop's arguments from scales to noise, in its order (a KernelSettings, then the signals).
     """

@@ -27,7 +27,7 @@ def aggregate(values: np.ndarray, mode: str, alpha: float = 0.2) -> np.ndarray:
 
 
 def condition_scores(fitness: FitnessSettings, raw: np.ndarray, base: np.ndarray) -> tuple:
-    """Eq. 7 objective, violation and divergence (n,) of raw metrics (n, 8) against the baseline's there (8,)."""
+    """Eq. 7 objective, violation and divergence (n,) of raw metrics (n, 9) against the baseline's there (9,)."""
     w = fitness.weights
     settling_scale = fitness.settling_time_scale or base[TS]
     violation = np.maximum(0.0, raw[:, EU] / base[EU] - 1.0 - fitness.energy_tolerance)
@@ -46,7 +46,7 @@ def condition_scores(fitness: FitnessSettings, raw: np.ndarray, base: np.ndarray
 
 
 def scores(fitness: FitnessSettings, raw: np.ndarray, baselines: np.ndarray, scenario_index: tuple) -> dict:
-    """J, objective, violation, feasibility and the own condition's metrics of raw metrics (n, conditions, 8).
+    """J, objective, violation, feasibility and the own condition's metrics of raw metrics (n, conditions, 9).
 
     Without scenarios J is the run's own condition's. With them, each scenario is normalised by the baseline
     under it (baselines (conditions, 8)), the objectives are aggregated and the violations summed.

@@ -83,14 +83,14 @@ class Problem:
         return metrics
 
     def raw_metrics(self, X, conditions: int | None = None) -> np.ndarray:
-        """Kernel metrics (n, conditions, 8), columns fpid.names.RAW_METRICS, in one process.
+        """Kernel metrics (n, conditions, 9), columns fpid.names.RAW_METRICS, in one process.
 
         conditions: only the first ones (the run's own is first); None: all.
         """
         return self._run(check_theta(X), np.zeros((0, 0, len(TRACE_FIELDS))), conditions)
 
     def condition_scores(self, raw: np.ndarray, condition: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Eq. 7 objective, violation and divergence (n,) of raw metrics (n, conditions, 8) in one condition.
+        """Eq. 7 objective, violation and divergence (n,) of raw metrics (n, conditions, 9) in one condition.
 
         Normalised by the baseline fuzzy PID under that same condition.
         """
@@ -101,7 +101,7 @@ class Problem:
         return pd.DataFrame(self.score_columns(raw))
 
     def score_columns(self, raw: np.ndarray) -> dict[str, np.ndarray]:
-        """Eq. 7 fitness J, objective, violation and feasibility for raw metrics (n, conditions, 8) or (n, 8).
+        """Eq. 7 fitness J, objective, violation and feasibility for raw metrics (n, conditions, 9) or (n, 9).
 
         With fitness.scenarios each scenario is normalised by the baseline under it, the objectives are
         aggregated (mean, worst or cvar) and the violations summed; the metric columns stay the run's own.

@@ -8,7 +8,7 @@ from fpid.problem.problem import Problem
 
 
 def scenario_table(problem: Problem, names: list[str], raw: np.ndarray) -> pd.DataFrame:
-    """One row per controller and fitness scenario from the controllers' raw metrics (n, conditions, 8)."""
+    """One row per controller and fitness scenario from the controllers' raw metrics (n, conditions, 9)."""
     rows = []
     for index, condition in enumerate(problem.scenario_index):
         objective, violation, diverged = problem.condition_scores(raw, condition)

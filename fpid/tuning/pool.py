@@ -62,7 +62,7 @@ class Worker:
 
 
 class WorkerPool:
-    """Raw metrics (n, conditions, 8) of X (n, 6) from `workers` processes; one worker evaluates in this process.
+    """Raw metrics (n, conditions, 9) of X (n, 6) from `workers` processes; one worker evaluates in this process.
 
     A worker that dies, or whose chunk takes HANG_FACTOR times its expected time (from the chunks measured
     before it), is replaced and its chunk evaluated again with a warning; a second failure in the same batch
