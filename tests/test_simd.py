@@ -52,7 +52,7 @@ def test_diverging_particles_are_bit_identical():
 @pytest.mark.parametrize("overrides", [["fitness.saturation_fraction=1.0"], ["fitness.saturation_fraction=1.2"],
                                        ["fitness.saturation_fraction=0.5", "sim.step=5"]])
 def test_the_soft_share_without_a_band_is_the_count_in_both_kernels(overrides):
-    """At a level of u_max or above there is no band: Sr_soft is Sr's count; with a wide band it is bit-identical too."""
+    """At a level of u_max or above there is no band: Sr_soft is Sr's count; with a wide band, bit-identical too."""
     problem = fpid.Problem(fpid.compose("paper", overrides))
     X = np.vstack([problem.baseline, random_particles(problem, BLOCKS[0] + 9, 6)])
     reference, fast = reference_and_fast(problem, X)
