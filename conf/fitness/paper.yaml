@@ -11,6 +11,8 @@ saturation_tolerance: 0.001  # violation when Sr > Sr_baseline + 0.001; null dis
 penalty: 1000.0              # E_pen = penalty * violation
 settling_band: 0.02          # Ts band, fraction of the final command
 saturation_fraction: 0.95    # Sr counts |u| >= 0.95 u_max
+saturation_measure: samples  # Sr in J, the baseline's and the cap: samples (the share counted) | soft (each held
+                             # sample weighted clip((|u| - 0.95 u_max) / (u_max - 0.95 u_max), 0, 1), continuous in theta)
 settling_time_scale: null    # s; null scales Ts by the baseline fuzzy PID's Ts
 divergence_penalty: 1.0e6    # J of a diverging loop
 # Robust tuning: conditions evaluated for every candidate, each normalised by the baseline under it.

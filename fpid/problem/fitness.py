@@ -2,11 +2,12 @@
 
 import numpy as np
 
-from fpid.names import DIVERGED, EU, ITAE, METRIC_COLUMNS, OS, SR, STABLE, TS, TV
+from fpid.names import DIVERGED, EU, ITAE, METRIC_COLUMNS, OS, SR, SR_SOFT, STABLE, TS, TV
 from fpid.settings.fitness import FitnessSettings
 
 FEASIBILITY_EPSILON = 1e-12
 UNSTABLE_VIOLATION = 1.0  # constraint violation of a response that is not stable (unsettled or oscillating)
+SATURATION_COLUMN = {"samples": SR, "soft": SR_SOFT}  # fitness.saturation_measure -> its raw-metric column
 
 
 def aggregate(values: np.ndarray, mode: str, alpha: float = 0.2) -> np.ndarray:
@@ -27,12 +28,16 @@ def aggregate(values: np.ndarray, mode: str, alpha: float = 0.2) -> np.ndarray:
 
 
 def condition_scores(fitness: FitnessSettings, raw: np.ndarray, base: np.ndarray) -> tuple:
-    """Eq. 7 objective, violation and divergence (n,) of raw metrics (n, 9) against the baseline's there (9,)."""
+    """Eq. 7 objective, violation and divergence (n,) of raw metrics (n, 9) against the baseline's there (9,).
+
+    Sr (its term, the baseline's and the cap) is fitness.saturation_measure's: the count, or Sr_soft.
+    """
     w = fitness.weights
+    saturation = SATURATION_COLUMN[fitness.saturation_measure]
     settling_scale = fitness.settling_time_scale or base[TS]
     violation = np.maximum(0.0, raw[:, EU] / base[EU] - 1.0 - fitness.energy_tolerance)
     if fitness.saturation_tolerance is not None:
-        violation += np.maximum(0.0, raw[:, SR] - base[SR] - fitness.saturation_tolerance)
+        violation += np.maximum(0.0, raw[:, saturation] - base[saturation] - fitness.saturation_tolerance)
     violation[violation < FEASIBILITY_EPSILON] = 0.0
     violation += np.where(raw[:, STABLE] > 0, 0.0, UNSTABLE_VIOLATION)
     objective = (
@@ -40,7 +45,7 @@ def condition_scores(fitness: FitnessSettings, raw: np.ndarray, base: np.ndarray
         + w["energy"] * raw[:, EU] / base[EU]
         + w["overshoot"] * np.maximum(0.0, raw[:, OS] - fitness.overshoot_tolerance)
         + w["settling_time"] * raw[:, TS] / settling_scale
-        + w["saturation"] * raw[:, SR]
+        + w["saturation"] * raw[:, saturation]
     )
     return objective, violation, raw[:, DIVERGED] > 0
 
@@ -68,14 +73,20 @@ def scores(fitness: FitnessSettings, raw: np.ndarray, baselines: np.ndarray, sce
     if scenario_index:
         columns["scenarios_stable"] = np.mean(raw[:, list(scenario_index), STABLE] > 0, axis=1)
     columns.update(J=J, violation=violation, feasible=violation == 0.0, objective=objective)
+    if fitness.saturation_measure == "soft":  # only then: a samples run's history is as it always was
+        columns["Sr_soft"] = own[:, SR_SOFT]
     return columns
 
 
-def multi_objective_constraints(fitness: FitnessSettings, scored, baseline_saturation: float) -> np.ndarray:
-    """G <= 0 (n, 3) of a multi-objective run: overshoot over its tolerance, saturation over its limit, not stable."""
+def multi_objective_constraints(fitness: FitnessSettings, scored, base: np.ndarray) -> np.ndarray:
+    """G <= 0 (n, 3) of a multi-objective run: overshoot over its tolerance, saturation over its limit, not stable.
+
+    base: the baseline's raw metrics in the run's own condition (9,); Sr is fitness.saturation_measure's.
+    """
     overshoot = np.asarray(scored["OS"]) - fitness.overshoot_tolerance
-    limit = np.inf if fitness.saturation_tolerance is None else baseline_saturation + fitness.saturation_tolerance
-    saturation = np.asarray(scored["Sr"]) - limit
+    column = SATURATION_COLUMN[fitness.saturation_measure]
+    limit = np.inf if fitness.saturation_tolerance is None else base[column] + fitness.saturation_tolerance
+    saturation = np.asarray(scored["Sr_soft" if column == SR_SOFT else "Sr"]) - limit
     share = scored["scenarios_stable"] if "scenarios_stable" in scored else scored.get("stable", True)
     unstable = 1.0 - np.broadcast_to(np.asarray(share, dtype=float), overshoot.shape)
     G = np.column_stack([overshoot, np.maximum(saturation, -1.0), unstable])

@@ -111,7 +111,7 @@ class Problem:
 
     def constraints(self, scored) -> np.ndarray:
         """G <= 0 (n, 3) of a multi-objective run: overshoot over tolerance, saturation over its limit, not stable."""
-        return fitness.multi_objective_constraints(self.settings.fitness, scored, self.baseline_metrics["Sr"])
+        return fitness.multi_objective_constraints(self.settings.fitness, scored, self.condition_baselines[0])
 
     def evaluate(self, X, evaluator=None, *, workers: int | None = None) -> pd.DataFrame:
         """Metrics, J and feasibility for X (n, 6); evaluator: any callable X -> raw metrics (a WorkerPool)."""

@@ -7,9 +7,10 @@ import numpy as np
 
 from fpid.model.plant import deviation_names
 from fpid.names import PARAMETER_NAMES, WEIGHT_NAMES
-from fpid.settings.values import number, section
+from fpid.settings.values import choice, number, section
 
 AGGREGATES = ("mean", "worst", "cvar")
+SATURATION_MEASURES = ("samples", "soft")  # Sr as the share of samples at or above the level, or each weighted 0..1
 SCENARIO_KEYS = ("step", "disturbance")  # besides the plant's deviation names
 BOUND_LIMIT = 1e12  # no gain or factor of this controller is near it; its ranges and velocities stay finite
 
@@ -30,6 +31,7 @@ class FitnessSettings:
     scenarios: tuple = ()  # dicts of plant deviations, step (m) and disturbance amplitude, beside the run's own
     aggregate: str = "mean"
     cvar_alpha: float = 0.2  # cvar: the mean over the worst alpha share of the scenarios
+    saturation_measure: str = "samples"  # the Sr of eq. 7's term, of the baseline and of the cap: samples | soft
 
     @classmethod
     def parse(cls, cfg: Mapping) -> "FitnessSettings":
@@ -63,6 +65,7 @@ class FitnessSettings:
             scenarios=parse_scenarios(values.get("scenarios") or [], cfg),
             aggregate=aggregate,
             cvar_alpha=alpha,
+            saturation_measure=choice(values, "saturation_measure", SATURATION_MEASURES, "samples", "fitness"),
         )
 
 
