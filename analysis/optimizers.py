@@ -11,24 +11,15 @@ import numpy as np
 import pandas as pd
 
 from analysis.common import find_runs, markdown_table, progress, report_errors, run_config, write_text
+from analysis.run_length import TARGETS, budget_table, gap_text, run_length_figure, target_label
 from fpid import store
 from fpid.names import PARAMETER_NAMES
 from fpid.settings.digest import settings_record
 from fpid.settings.settings import Settings
 from fpid.store.figures import save
 
-TARGETS = (1e-2, 1e-3)  # relative gaps to J*: a run reaches J* (1 + gap)
-WRITTEN = ("optimizers.parquet", "references.parquet", "report.md", "ecdf.png", "best_j.png", "basins.png")
-
-
-def gap_text(gap: float) -> str:
-    """A relative gap as text: 1 %, 0.1 %."""
-    return f"{gap * 100:g} %"
-
-
-def target_label(gap: float) -> str:
-    """Column name of the evaluations a run needed to come within gap of J* (NaN: never)."""
-    return f"evaluations to within {gap_text(gap)} of J*"
+WRITTEN = ("optimizers.parquet", "references.parquet", "report.md", "ecdf.png", "best_j.png", "basins.png",
+           "run_length.png")
 
 
 def problem_digest(cfg) -> str:
@@ -225,11 +216,32 @@ def groups_of(study: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
             for (experiment, problem, budget), group in study.groupby(["experiment", "problem", "budget"], sort=False)]
 
 
-def report(groups, stars: dict, references: pd.DataFrame) -> str:
+def problems_of(study: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
+    """The study split by experiment (problem), every budget together."""
+    ambiguous = study.groupby("experiment").problem.nunique().gt(1).to_dict()
+    return [(f"{experiment}{f' [{problem}]' if ambiguous[experiment] else ''}", group)
+            for (experiment, problem), group in study.groupby(["experiment", "problem"], sort=False)]
+
+
+def across_budgets(study: pd.DataFrame) -> list[str]:
+    """Markdown: per experiment run at several budgets, each optimizer's hits at each budget (the run-length view)."""
+    lines = []
+    for label, group in problems_of(study):
+        budgets = sorted(int(budget) for budget in group.budget.unique())
+        if len(budgets) > 1:
+            lines += [f"## {label}, across budgets", "",
+                      "Runs within 0.1 % (within 1 %) of J* by each budget, of the seeds counted there. A seed's "
+                      "run at a budget is its shortest run of at least that budget, read at that budget "
+                      "(analysis/run_length.py).", "", markdown_table(budget_table(group, budgets)), ""]
+    return lines
+
+
+def report(groups, stars: dict, references: pd.DataFrame, study: pd.DataFrame) -> str:
     """report.md of the study: per experiment and budget, J* and what it was judged against, the summary."""
     lines = ["# Optimizers at equal budget", "",
              "Runs are compared within one experiment (the same problem) and one budget. A run reaches a target "
              "when its best feasible J so far is within that gap of J*.", ""]
+    lines += across_budgets(study)
     for label, group in groups:
         judged = stars[group.problem.iloc[0]]
         lines += [f"## {label}", "", f"{star_line(judged['star'])}; J* is {judged['source']}.", ""]
@@ -240,7 +252,8 @@ def report(groups, stars: dict, references: pd.DataFrame) -> str:
         columns = ["experiment", "optimizer", "seed", "budget", "best J", "feasible", *PARAMETER_NAMES,
                    target_label(1e-3), "wall s"]
         lines += ["## Reference runs", "", markdown_table(references[columns]), ""]
-    lines += ["![ECDF](ecdf.png)", "", "![best J](best_j.png)", "", "![basins](basins.png)", ""]
+    lines += ["![run length](run_length.png)", "", "![ECDF](ecdf.png)", "", "![best J](best_j.png)", "",
+              "![basins](basins.png)", ""]
     return "\n".join(lines)
 
 
@@ -260,7 +273,7 @@ def optimizers(sweep_dir, reference_dirs=()) -> pd.DataFrame:
                                 if problem in stars]).sort_index()
     groups = groups_of(study)
     out = sweep_dir / "optimizers"
-    study_file, reference_file, text_file, ecdf_file, best_file, basins_file = WRITTEN
+    study_file, reference_file, text_file, ecdf_file, best_file, basins_file, run_length_file = WRITTEN
     store.write_table(study, out / study_file)
     if len(references):
         store.write_table(references, out / reference_file)
@@ -269,7 +282,8 @@ def optimizers(sweep_dir, reference_dirs=()) -> pd.DataFrame:
     save(ecdf_figure(groups), out / ecdf_file)
     save(best_figure(groups, [stars[group.problem.iloc[0]]["star"]["best J"] for _, group in groups]), out / best_file)
     save(basins_figure(groups), out / basins_file)
-    write_text(report(groups, stars, references), out / text_file)
+    save(run_length_figure(problems_of(study)), out / run_length_file)
+    write_text(report(groups, stars, references, study), out / text_file)
     for judged in stars.values():
         if judged["own"]:
             print(f"analysis.optimizers: warning: J* is {judged['source']}", file=sys.stderr)
