@@ -142,27 +142,42 @@ def tuned_residuals(metrics: pd.Series) -> dict:
     return out
 
 
+def tuned_row(base: Settings, values: np.ndarray, kick: bool, seed: int, workers: int) -> dict:
+    """A candidate's tuned row: base's optimizer (de_cma, the reliable one) on its problem; metrics, residuals."""
+    problem = Problem(replace(candidate_settings(base, values, kick), seed=seed))
+    with WorkerPool(problem, workers) as pool:
+        result = tune(problem, evaluator=pool)
+    tuned = problem.evaluate(result.best_theta).iloc[0]
+    row = {**{f"tuned_{name}": float(tuned[name]) for name in (*METRIC_COLUMNS, "J")},
+           "tuned_feasible": bool(tuned.feasible), "tuned_ku": float(result.best_theta[KU]), **tuned_residuals(tuned)}
+    row["tuned_objective"] = float(sum(row[f"tuned_r_{name}"] ** 2 for name in ("ITAE", "Ts", "OS", "feasible")))
+    return row
+
+
 def tune_finalists(base: Settings, picks: pd.DataFrame, seed: int, workers: int) -> pd.DataFrame:
-    """PSO-tune (the paper's settings, seed) the baseline of each finalist; tuned metrics and residuals."""
+    """Tune the baseline of each finalist with base's optimizer (seed); tuned metrics and residuals."""
     rows = []
-    bar = stage_bar(len(picks), "stage 2/3: PSO-tuning the finalists", "finalist")
+    bar = stage_bar(len(picks), f"stage 2/3: tuning the finalists ({base.optimizer.name})", "finalist")
     for number, (_, pick) in enumerate(picks.iterrows()):
         values = pick[list(CHOICES)].to_numpy(dtype=float)
-        problem = Problem(replace(candidate_settings(base, values, bool(pick.derivative_kick)), seed=seed))
-        with WorkerPool(problem, workers) as pool:
-            result = tune(problem, evaluator=pool)
-        tuned = problem.evaluate(result.best_theta).iloc[0]
-        row = {**pick.to_dict(), **{f"tuned_{name}": float(tuned[name]) for name in (*METRIC_COLUMNS, "J")},
-               "tuned_feasible": bool(tuned.feasible), "tuned_ku": float(result.best_theta[KU]),
-               **tuned_residuals(tuned)}
-        row["tuned_objective"] = float(sum(row[f"tuned_r_{name}"] ** 2 for name in ("ITAE", "Ts", "OS", "feasible")))
+        row = {**pick.to_dict(), **tuned_row(base, values, bool(pick.derivative_kick), seed, workers)}
         row["total_objective"] = row["objective"] + row["tuned_objective"]
         rows.append(row)
         bar.write(f"finalist {number + 1}/{len(picks)}: u_max {pick.u_max:.4g}, kick {bool(pick.derivative_kick)}: "
-                  f"tuned ITAE {tuned.ITAE:.4g}, Ts {tuned.Ts:.4g}", file=sys.stderr)
+                  f"tuned ITAE {row['tuned_ITAE']:.4g}, Ts {row['tuned_Ts']:.4g}", file=sys.stderr)
         bar.update()
     bar.close()
     return pd.DataFrame(rows)
+
+
+def shipped(base: Settings, best: pd.Series, seed: int, workers: int) -> pd.Series:
+    """The chosen values as conf/experiment/paper.yaml holds them (4 significant digits), re-evaluated: both rows."""
+    values = np.array([float(f"{best[name]:.4g}") for name in CHOICES])
+    kick = bool(best.derivative_kick)
+    metrics = Problem(candidate_settings(base, values, kick)).baseline_metrics
+    return pd.Series({**dict(zip(CHOICES, values)), "derivative_kick": kick,
+                      **{name: float(metrics[name]) for name in METRIC_COLUMNS},
+                      **tuned_row(base, values, kick, seed, workers)})
 
 
 def profiles(calibration: Calibration, best: pd.Series) -> pd.DataFrame:
@@ -202,15 +217,23 @@ def choice_block(best: pd.Series) -> list[str]:
     return lines
 
 
-def report(table: pd.DataFrame, finals: pd.DataFrame, best: pd.Series, profile: pd.DataFrame, seed: int) -> str:
-    """report.md: the best candidate, its residuals, the finalists, and how flat the optimum is."""
+def rows_table(candidate: pd.Series) -> pd.DataFrame:
+    """A candidate's baseline and tuned rows against the paper's, with the residuals."""
+    def residual(ours, paper, name):
+        return ours / paper - 1 if name != "Sr" else ours - paper
+
+    return pd.DataFrame([{"metric": name, "paper": TARGET[name], "baseline": candidate[name],
+                          "residual": residual(candidate[name], TARGET[name], name), "paper PSO": TUNED[name],
+                          "tuned": candidate[f"tuned_{name}"],
+                          "tuned residual": residual(candidate[f"tuned_{name}"], TUNED[name], name)}
+                         for name in METRIC_COLUMNS])
+
+
+def report(table: pd.DataFrame, finals: pd.DataFrame, best: pd.Series, profile: pd.DataFrame, seed: int,
+           ships: pd.Series, optimizer) -> str:
+    """report.md: what ships and its rows, the best candidate, the finalists, and how flat the optimum is."""
     searched = table[table.stage == "search"]
     per_kick = searched.loc[searched.groupby("derivative_kick").objective.idxmin()]
-    fit = pd.DataFrame([{"metric": name, "paper": TARGET[name], "calibrated": best[name],
-                         "residual": best[name] / TARGET[name] - 1 if name != "Sr" else best[name] - TARGET[name],
-                         "paper PSO": TUNED[name], "tuned": best[f"tuned_{name}"],
-                         "tuned residual": best[f"tuned_{name}"] / TUNED[name] - 1 if name != "Sr"
-                         else best[f"tuned_{name}"] - TUNED[name]} for name in METRIC_COLUMNS])
     final_columns = ["derivative_kick", "u_max", "objective", "ITAE", "Ts", "tuned_ITAE", "tuned_Ts", "tuned_OS",
                      "tuned_Eu", "tuned_Sr", "tuned_feasible", "tuned_ku", "total_objective"]
     lines = [
@@ -225,13 +248,18 @@ def report(table: pd.DataFrame, finals: pd.DataFrame, best: pd.Series, profile: 
         "prints it to one digit, so a relative error on it would chase the rounding.", "",
         f"**Stage 2: the tuned row.** The baseline row leaves most choices free (below), and "
         f"{int(within_targets(searched).sum())} of the searched candidates meet the baseline targets. Among them, "
-        f"the best fit in each of {FINALIST_BINS} u_max bins per kick value ({len(finals)} finalists) is PSO-tuned "
-        f"with the paper's settings (seed {seed}), and the one whose tuned ITAE and Ts are nearest the paper's "
-        "(OS above 0.02 and infeasibility penalised) wins. This uses the paper's second row as data, so the "
-        "tuned row of seed 0 is fitted, not predicted; the other seeds of the seed sweep are not.", "",
-        "## Chosen", "", markdown_table(fit), "",
-        f"Baseline objective {best.objective:.3g}, tuned objective {best.tuned_objective:.3g}. "
-        "Set in `conf/experiment/paper.yaml`:", "", "```", *choice_block(best), "```", "",
+        f"the best fit in each of {FINALIST_BINS} u_max bins per kick value ({len(finals)} finalists) is tuned with "
+        f"{optimizer.name} ({optimizer.budget} evaluations, seed {seed}: the reliable optimizer, so the tuned row is "
+        "eq. 7's optimum for that candidate, not one swarm's draw), and the one whose tuned ITAE and Ts are nearest "
+        "the paper's (OS above 0.02 and infeasibility penalised) wins. This uses the paper's second row as data: "
+        "the tuned row is fitted, not predicted.", "",
+        "## Shipped", "",
+        "The chosen values to four significant digits, as `conf/experiment/paper.yaml` holds them, and their rows "
+        f"re-evaluated (the baseline fuzzy PID; the optimum found by {optimizer.name}):", "",
+        "```", *choice_block(ships), "```", "", markdown_table(rows_table(ships)), "",
+        f"Tuned Ku {ships.tuned_ku:.4g}, feasible {bool(ships.tuned_feasible)}, J {ships.tuned_J:.6f}.", "",
+        "## Chosen, at full precision", "", markdown_table(rows_table(best)), "",
+        f"Baseline objective {best.objective:.3g}, tuned objective {best.tuned_objective:.3g}.", "",
         "## Stage 1: best baseline fit with and without the derivative kick", "",
         markdown_table(per_kick[["derivative_kick", "objective", *METRIC_COLUMNS, *CHOICES]]), "",
         "## Stage 2: finalists", "", markdown_table(finals[final_columns]), "",
@@ -245,9 +273,13 @@ def report(table: pd.DataFrame, finals: pd.DataFrame, best: pd.Series, profile: 
 
 
 def calibrate(out_dir: Path, seed: int = 0, generations: int = 40, population: int = 10,
-              bins: int = FINALIST_BINS, workers: int = 2) -> pd.Series:
-    """Search, tune finalists, profile; write calibration.parquet, finalists.parquet, report.md; the choice back."""
-    base = Settings.parse(compose("paper", ["sim.step_time=1", "workers=1"]))
+              bins: int = FINALIST_BINS, workers: int = 2, budget: int | None = None) -> pd.Series:
+    """Search, tune finalists, profile; write calibration.parquet, finalists.parquet, report.md; what ships back.
+
+    budget: the finalists' tuning evaluations (None: de_cma's default, at which it finds the optimum).
+    """
+    extra = [] if budget is None else [f"optimizer.budget={budget}"]
+    base = Settings.parse(compose("paper", ["sim.step_time=1", "workers=1", "optimizer=de_cma", *extra]))
     calibration = Calibration(base)
     search(calibration, seed, generations, population)
     picks = finalists(calibration.table(), bins)
@@ -256,12 +288,13 @@ def calibrate(out_dir: Path, seed: int = 0, generations: int = 40, population: i
     finals = tune_finalists(base, picks, seed, workers)
     best = finals.loc[finals.total_objective.idxmin()]
     profile = profiles(calibration, best)
+    ships = shipped(base, best, seed, workers)
     table = calibration.table()
     table_file, finals_file, text_file = WRITTEN
     store.write_table(table, out_dir / table_file)
     store.write_table(finals, out_dir / finals_file)
-    write_text(report(table, finals, best, profile, seed), out_dir / text_file)
-    return best
+    write_text(report(table, finals, best, profile, seed, ships, base.optimizer), out_dir / text_file)
+    return ships
 
 
 def main(argv=None) -> None:
@@ -274,14 +307,18 @@ def main(argv=None) -> None:
     parser.add_argument("--population", type=int, default=10,
                         help="DE population per choice, scipy's popsize (default 10)")
     parser.add_argument("--bins", type=int, default=FINALIST_BINS,
-                        help=f"u_max bins per kick value whose best fit is PSO-tuned (default {FINALIST_BINS})")
+                        help=f"u_max bins per kick value whose best fit is tuned (default {FINALIST_BINS})")
     parser.add_argument("--workers", type=int, default=2, help="processes for the finalists' tuning (default 2)")
+    parser.add_argument("--budget", type=int, default=None,
+                        help="the finalists' tuning evaluations (default: de_cma's, at which it finds the optimum)")
     args = parser.parse_args(argv)
     with compile_notice(lambda text: print(f"analysis.calibrate: {text}", file=sys.stderr)):
-        best = report_errors("analysis.calibrate", lambda: calibrate(args.out_dir, args.seed, args.generations,
-                                                                     args.population, args.bins, args.workers))
-    print(f"best: {', '.join(f'{name} = {best[name]:.4g}' for name in CHOICES)}, "
-          f"derivative_kick = {bool(best.derivative_kick)}; objective {best.total_objective:.3g}", file=sys.stderr)
+        ships = report_errors("analysis.calibrate", lambda: calibrate(args.out_dir, args.seed, args.generations,
+                                                                      args.population, args.bins, args.workers,
+                                                                      args.budget))
+    print(f"shipped: {', '.join(f'{name} = {ships[name]:.4g}' for name in CHOICES)}, "
+          f"derivative_kick = {bool(ships.derivative_kick)}; tuned ITAE {ships.tuned_ITAE:.4g}, "
+          f"Ts {ships.tuned_Ts:.4g}", file=sys.stderr)
     print(f"calibration written to {args.out_dir}: {', '.join(WRITTEN)}")
 
 
