@@ -7,6 +7,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+import pandas as pd
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
@@ -88,6 +89,11 @@ def write_text(text: str, path: Path) -> None:
     """Write a text file atomically."""
     with atomic_path(path) as temporary:
         Path(temporary).write_text(text)
+
+
+def write_csv(frame: pd.DataFrame, path: Path) -> None:
+    """A recorded input as CSV, floats as their shortest exact text (so they read back bit for bit)."""
+    write_text(frame.to_csv(index=False, float_format=lambda value: repr(float(value))), path)
 
 
 def cell(value) -> str:

@@ -12,14 +12,15 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.common import report_errors, run_config, write_text
-from analysis.readme_sections import SECTIONS
+from analysis import readme_optimum, readme_sections
+from analysis.common import report_errors, run_config, write_csv, write_text
 from fpid import store
 from fpid.names import PARAMETER_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 DATA = ROOT / "tests" / "data" / "readme"
+SECTIONS = {**readme_sections.SECTIONS, **readme_optimum.SECTIONS}  # name -> the function writing that part
 MARK = re.compile(r"(<!-- generated: (?P<name>[\w-]+) -->\n)(?P<body>.*?)(<!-- end generated: (?P=name) -->)", re.S)
 
 
@@ -78,11 +79,6 @@ def record_open_choices(folder: Path, data: Path) -> list[Path]:
     return [path]
 
 
-def write_csv(frame: pd.DataFrame, path: Path) -> None:
-    """A recorded input as CSV, floats as their shortest exact text (so they read back bit for bit)."""
-    write_text(frame.to_csv(index=False, float_format=lambda value: repr(float(value))), path)
-
-
 def readme_tables(check: bool, readme: Path = README, data: Path = DATA) -> bool:
     """Rewrite README's generated parts (or only compare with check); True when it was (or is) up to date."""
     text = readme.read_text()
@@ -105,10 +101,21 @@ def main(argv=None) -> None:
                         help="record an optimizer study: SWEEP/optimizers/optimizers.parquet of analysis.optimizers")
     parser.add_argument("--record-open-choices", type=Path, metavar="DIR",
                         help="record analysis.open_choices' folder (holding open_choices.parquet)")
+    parser.add_argument("--record-budgets", type=Path, metavar="DIR",
+                        help="record the study across budgets: SWEEP/optimizers of analysis.optimizers")
+    parser.add_argument("--record-soft", type=Path, metavar="DIR",
+                        help="record the saturation_measure=soft study: SWEEP/optimizers, with references")
+    parser.add_argument("--record-seeds", type=Path, nargs="+", metavar="SWEEP",
+                        help="record the paper experiment's seed sweeps (one per optimizer)")
+    parser.add_argument("--record-box", type=Path, metavar="DIR", help="record analysis.box's folder (box.parquet)")
     args = parser.parse_args(argv)
     recorded = []
     for option, recorder in ((args.record_paper, record_paper), (args.record_optimizers, record_optimizers),
-                             (args.record_open_choices, record_open_choices)):
+                             (args.record_open_choices, record_open_choices),
+                             (args.record_budgets, readme_optimum.record_budgets),
+                             (args.record_soft, readme_optimum.record_soft),
+                             (args.record_seeds, readme_optimum.record_seeds),
+                             (args.record_box, readme_optimum.record_box)):
         if option is not None:
             recorded += report_errors("analysis.readme_tables",
                                       lambda recorder=recorder, option=option: recorder(option, DATA))

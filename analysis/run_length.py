@@ -9,6 +9,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from analysis.common import helper_module
+
 TARGETS = (1e-2, 1e-3)  # relative gaps to J*: a run reaches J* (1 + gap)
 
 
@@ -71,3 +73,7 @@ def run_length_figure(problems: list[tuple[str, pd.DataFrame]]):
         row[0].set_ylabel("share of runs (dots: the budgets run)")
         row[0].legend(fontsize=8)
     return figure
+
+
+if __name__ == "__main__":
+    helper_module("analysis.run_length", "analysis.optimizers", "the run-length view analysis.optimizers draws")

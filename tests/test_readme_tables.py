@@ -5,8 +5,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from analysis.readme_sections import SECTIONS
-from analysis.readme_tables import DATA, MARK, README, readme_tables, render
+from analysis.readme_tables import DATA, MARK, README, SECTIONS, readme_tables, render
 
 
 def test_the_committed_readme_equals_what_its_recorded_inputs_give():
@@ -53,3 +52,28 @@ def test_a_stale_readme_is_rewritten_and_check_does_not_write(tmp_path):
 def test_an_unknown_marked_part_names_itself():
     with pytest.raises(ValueError, match="no generator for the marked part 'speed'"):
         render("<!-- generated: speed -->\nx\n<!-- end generated: speed -->\n", Path(DATA))
+
+
+def test_the_budget_counts_are_the_runs_own_reach():
+    study = pd.read_csv(DATA / "budgets.csv")
+    runs = study[study.optimizer == "de_cma"]
+    needed = runs["evaluations to within 0.1 % of J*"].fillna(float("inf"))
+    row = [line for line in SECTIONS["budgets"](DATA).splitlines() if line.startswith("| de_cma")][0]
+    for budget in (3060, 7650):  # de_cma runs at 15300 only: its shorter budgets are read off the long runs
+        assert row.split(" | ")[(3060, 7650).index(budget) + 2].startswith(f"{int((needed <= budget).sum())} ("), budget
+
+
+def test_the_seed_counts_are_recounted_from_the_tuned_rows():
+    seeds = pd.read_csv(DATA / "seeds.csv")
+    lines = [line for line in SECTIONS["seeds"](DATA).splitlines() if line.startswith("| `+experiment=paper")]
+    for line, (_, runs) in zip(lines, seeds.groupby("optimizer", sort=False)):
+        within = int(((runs.ITAE / 0.1473 - 1).abs() <= 0.05).sum())  # the paper's tuned ITAE, as printed
+        assert line.split(" | ")[4] == str(within), line
+
+
+def test_the_soft_hits_are_recounted_from_the_best_j():
+    soft = pd.read_csv(DATA / "soft.csv")
+    star = min(soft["best J"].min(), pd.read_csv(DATA / "soft_references.csv")["best J"].min())
+    text = SECTIONS["soft"](DATA)
+    for name, runs in soft.groupby("optimizer"):
+        assert f"| {name} | {int((runs['best J'] <= star * 1.001).sum())}/25 |" in text, name
