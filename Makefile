@@ -18,7 +18,7 @@ ifneq ($(origin PYTHON),file)
   endif
 endif
 
-.PHONY: setup paper test bench clean
+.PHONY: setup paper test quick bench clean
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "make: $(PYTHON) not found (set PYTHON=...)"; exit 1; }
@@ -34,6 +34,9 @@ paper: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -n 2 --dist loadfile
+
+quick: $(STAMP)
+	$(PY) -m pytest -n 2 --dist loadfile -m "not e2e"
 
 bench: $(STAMP)
 	$(PY) -m fpid.bench
