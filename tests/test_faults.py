@@ -21,6 +21,7 @@ from fpid import store
 from fpid.problem.problem import Problem
 from fpid.tuning import pool as pool_module
 from fpid.tuning.pool import WorkerError, WorkerPool
+from tests.processes import alive, descendants
 
 ROOT = Path(__file__).resolve().parents[1]
 BAD = [
@@ -346,15 +347,6 @@ def test_workers_exit_when_their_parent_is_killed(tmp_path):
     assert not any(alive(pid) for pid in workers)
 
 
-def alive(pid: int) -> bool:
-    """True while a process with this pid exists and is not a zombie."""
-    try:
-        with open(f"/proc/{pid}/stat") as stat:
-            return stat.read().split()[2] != "Z"
-    except FileNotFoundError:
-        return False
-
-
 @pytest.mark.e2e
 def test_a_problem_too_large_for_memory_is_refused_in_one_line(tmp_path):
     directory = tmp_path / "huge"
@@ -437,24 +429,6 @@ def test_a_run_folder_that_cannot_be_created_is_one_line(tmp_path):
     process = app(*QUICK, "hydra.run.dir=/proc/fpid-cannot-exist/run")
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 2 and "cannot create it" in stderr and len(stderr.strip().splitlines()) == 1
-
-
-def descendants(pid: int) -> set[int]:
-    """Every living process below pid (children, their children, ...), from /proc."""
-    parents = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if fields[0] != "Z":
-                parents[int(entry.name)] = int(fields[1])
-    found, frontier = set(), {pid}
-    while frontier:
-        frontier = {child for child, parent in parents.items() if parent in frontier} - found
-        found |= frontier
-    return found
 
 
 @pytest.mark.e2e

@@ -10,23 +10,14 @@ import pytest
 import fpid
 from fpid.settings.memory import check_disk, memory_estimate
 from fpid.settings.settings import Settings
+from tests.processes import descendants
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def peaks(pid: int) -> dict[int, int]:
     """Each process of the tree below (and at) pid: its peak resident memory so far (VmHWM, bytes)."""
-    parents = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                parents[int(entry.name)] = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
-            except OSError:
-                continue
-    tree, frontier = {pid}, {pid}
-    while frontier:
-        frontier = {child for child, parent in parents.items() if parent in frontier} - tree
-        tree |= frontier
+    tree = {pid} | descendants(pid)
     found = {}
     for member in tree:
         try:
