@@ -31,7 +31,6 @@ class ControllerConstants:
     prefilter_gain: float | None  # 1 - exp(-dt / T)
     input_bound: float  # m, the kernel's divergence bound on the depth for this run's final command
     command_bound: float  # rudder units, beyond it (or NaN) the unsaturated command is a fault
-    final_command: float  # m, the run's final depth command (the input bound scales with it)
 
     def named(self) -> list[tuple[str, float, str]]:
         """(C name, value, comment) of every floating-point constant the step uses, in the header's order."""
@@ -93,5 +92,4 @@ def controller_constants(problem: Problem, theta, precision: str = "double") -> 
         prefilter_gain=None if decay is None else 1.0 - decay,
         input_bound=DIVERGENCE_BOUND * max(1.0, scale),
         command_bound=COMMAND_BOUND if precision == "double" else FLOAT_MAX,
-        final_command=final,
     )

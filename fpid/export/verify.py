@@ -26,15 +26,6 @@ def compile_command(sources, output: Path, flags=STRICT_FLAGS) -> list[str]:
     return [compiler() or "cc", *flags, "-fPIC", "-shared", "-o", str(output), *map(str, sources)]
 
 
-def compile_library(sources, output: Path, flags=STRICT_FLAGS) -> Path:
-    """Compile sources into the shared library output; CalledProcessError (with the compiler's words) on failure."""
-    command = compile_command(sources, output, flags)
-    result = subprocess.run(command, capture_output=True, text=True)
-    if result.returncode != 0:
-        raise subprocess.CalledProcessError(result.returncode, command, result.stdout, result.stderr)
-    return Path(output)
-
-
 FILE_SCOPE = re.compile(r"^(?:static const \w+ (\w+)|static \w+ (\w+)\(|typedef \w+ (\w+);|\} (\w+);)", re.M)
 
 

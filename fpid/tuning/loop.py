@@ -31,10 +31,6 @@ class TuneResult:
     history: pd.DataFrame
     timing: pd.DataFrame
 
-    def to_pandas(self) -> pd.DataFrame:
-        """The history DataFrame."""
-        return self.history
-
 
 class Incumbent(NamedTuple):
     """The best evaluation so far: its J, its violation, and where it is (batch, row in the batch)."""
