@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.common import markdown_table, progress, report_errors, write_text
+from analysis.common import counter, markdown_table, simulating, write_text
 from analysis.envelope import envelope_summary, envelope_table, nominal_j
 from fpid import store
 from fpid.names import PARAMETER_NAMES
@@ -41,16 +41,19 @@ def box_config(name: str, seed: int, budget: int, workers: int):
 
 def tune_box(name: str, seeds, budget: int, workers: int) -> pd.DataFrame:
     """One row per seed: its best J, parameters and metrics (feasible, stable) in this box."""
-    rows = []
-    for seed in progress(list(seeds), f"box {name}: de_cma, {budget} evaluations a seed", "seed"):
-        problem = Problem(box_config(name, seed, budget, workers))
-        with WorkerPool(problem, workers) as pool:
-            result = tune(problem, evaluator=pool)
-        metrics = problem.evaluate(result.best_theta).iloc[0]
-        rows.append({"box": name, "seed": seed, "J": result.best_J,
-                     **dict(zip(PARAMETER_NAMES, result.best_theta)),
-                     **{key: metrics[key] for key in ("ITAE", "Ts", "OS", "Eu", "Sr", "stable", "feasible")},
-                     "Eu / baseline": metrics.Eu / problem.baseline_metrics["Eu"]})
+    rows, seeds = [], list(seeds)
+    label = f"box {name}: de_cma, {len(seeds)} seed{'s' if len(seeds) != 1 else ''} x {budget} evaluations"
+    with counter(len(seeds) * budget, label, "eval") as bar:
+        for index, seed in enumerate(seeds):
+            problem = Problem(box_config(name, seed, budget, workers))
+            with WorkerPool(problem, workers) as pool:
+                result = tune(problem, evaluator=pool, on_batch=lambda evaluations, best, start=index * budget:
+                              bar.update(start + evaluations - bar.n))
+            metrics = problem.evaluate(result.best_theta).iloc[0]
+            rows.append({"box": name, "seed": seed, "J": result.best_J,
+                         **dict(zip(PARAMETER_NAMES, result.best_theta)),
+                         **{key: metrics[key] for key in ("ITAE", "Ts", "OS", "Eu", "Sr", "stable", "feasible")},
+                         "Eu / baseline": metrics.Eu / problem.baseline_metrics["Eu"]})
     return pd.DataFrame(rows)
 
 
@@ -60,7 +63,8 @@ def best_of(name: str, runs: pd.DataFrame, workers: int) -> dict:
     cfg = box_config(name, int(best.seed), 1, workers)
     params = pd.DataFrame([best[list(PARAMETER_NAMES)].to_numpy(dtype=float)], columns=list(PARAMETER_NAMES))
     params.insert(0, "controller", "pso_fuzzy_pid")
-    envelope = envelope_summary(envelope_table(cfg, params, workers=workers), nominal_j(cfg, params)).iloc[0]
+    envelope = envelope_summary(envelope_table(cfg, params, workers=workers, label=f"box {name}"),
+                                nominal_j(cfg, params)).iloc[0]
     reached = int((runs.J <= best.J * (1 + REACHED)).sum())
     return {**best.to_dict(), "seeds reaching it": f"{reached} of {len(runs)}",
             "envelope: feasible and stable": envelope["feasible and stable"], "envelope: stable": envelope["stable"]}
@@ -107,7 +111,7 @@ def main(argv=None) -> None:
     parser.add_argument("--seeds", type=int, default=8, help="seeds per box, 0..N-1 (default 8)")
     parser.add_argument("--workers", type=int, default=2, help="processes evaluating (default 2)")
     args = parser.parse_args(argv)
-    table = report_errors("analysis.box", lambda: box_study(args.out_dir, args.budget, args.seeds, args.workers))
+    table = simulating("analysis.box", lambda: box_study(args.out_dir, args.budget, args.seeds, args.workers))
     for _, row in table.iterrows():
         print(f"{row.box}: J {row.J:.6f}, kp0 {row.kp0:.4g}, ku {row.ku:.4g}, feasible {bool(row.feasible)}, "
               f"envelope {row['envelope: feasible and stable']:.1%}", file=sys.stderr)

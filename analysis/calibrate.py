@@ -8,9 +8,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.common import markdown_table, report_errors, write_text
+from analysis.common import markdown_table, simulating, write_text
 from fpid import store
-from fpid.model.compiling import compile_notice
 from fpid.names import KU, METRIC_COLUMNS
 from fpid.paper import PAPER
 from fpid.problem.problem import Problem
@@ -312,10 +311,9 @@ def main(argv=None) -> None:
     parser.add_argument("--budget", type=int, default=None,
                         help="the finalists' tuning evaluations (default: de_cma's, at which it finds the optimum)")
     args = parser.parse_args(argv)
-    with compile_notice(lambda text: print(f"analysis.calibrate: {text}", file=sys.stderr)):
-        ships = report_errors("analysis.calibrate", lambda: calibrate(args.out_dir, args.seed, args.generations,
-                                                                      args.population, args.bins, args.workers,
-                                                                      args.budget))
+    ships = simulating("analysis.calibrate", lambda: calibrate(args.out_dir, args.seed, args.generations,
+                                                               args.population, args.bins, args.workers,
+                                                               args.budget))
     print(f"shipped: {', '.join(f'{name} = {ships[name]:.4g}' for name in CHOICES)}, "
           f"derivative_kick = {bool(ships.derivative_kick)}; tuned ITAE {ships.tuned_ITAE:.4g}, "
           f"Ts {ships.tuned_Ts:.4g}", file=sys.stderr)

@@ -33,6 +33,13 @@ def progress(items, description: str, unit: str):
     return tqdm(items, desc=description, unit=unit, file=sys.stderr, dynamic_ncols=True)
 
 
+def counter(total: int, description: str, unit: str):
+    """A tqdm bar on stderr over a count (update it as work is done)."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=description, unit=unit, file=sys.stderr, dynamic_ncols=True)
+
+
 def run_overrides(run_dir: Path) -> dict[str, str]:
     """The command-line overrides of a run, key -> value text (from .hydra/overrides.yaml)."""
     path = Path(run_dir) / ".hydra" / "overrides.yaml"
@@ -119,6 +126,14 @@ def report_errors(command: str, action):
     except (ValueError, RunFileError) as error:
         print(f"{command}: error: {error}", file=sys.stderr)
         sys.exit(2)
+
+
+def simulating(command: str, action):
+    """report_errors(command, action) with numba's first compilation announced on stderr (a cold cache costs ~20 s)."""
+    from fpid.model.compiling import compile_notice
+
+    with compile_notice(lambda text: print(f"{command}: {text}", file=sys.stderr)):
+        return report_errors(command, action)
 
 
 def helper_module(name: str, command: str, role: str, argv=None) -> None:

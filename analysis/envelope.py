@@ -23,14 +23,16 @@ def cells(deviations=DEVIATIONS, steps=STEPS) -> list[dict]:
             for step in steps for values in itertools.product(deviations, repeat=len(AXES))]
 
 
-def envelope_table(cfg, params: pd.DataFrame, deviations=DEVIATIONS, steps=STEPS, workers: int = 2) -> pd.DataFrame:
+def envelope_table(cfg, params: pd.DataFrame, deviations=DEVIATIONS, steps=STEPS, workers: int = 2,
+                   label: str = "robustness") -> pd.DataFrame:
     """One row per controller and cell: metrics, stable, feasible (against the baseline in that cell), ITAE ratio.
 
-    One kernel batch per step (a bar over them): each cell's numbers are those of one batch of every cell.
+    One kernel batch per step (a bar over them, named by label): each cell's numbers are those of one batch of every
+    cell.
     """
     X = params[list(PARAMETER_NAMES)].to_numpy(dtype=float)
     rows = []
-    for step in progress(steps, f"robustness: the whole envelope ({len(cells(deviations, steps))} cells)", "step"):
+    for step in progress(steps, f"{label}: the whole envelope ({len(cells(deviations, steps))} cells)", "step"):
         grid = cells(deviations, [step])
         changes = {"fitness.scenarios": grid, "sim.staircase": [], "workers": workers}
         problem = Problem(variant(nominal_config(cfg), changes))

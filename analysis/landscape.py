@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.common import markdown_table, report_errors, run_config, write_text
+from analysis.common import markdown_table, progress, run_config, simulating, write_text
 from fpid import store
 from fpid.names import PARAMETER_NAMES
 from fpid.problem.problem import Problem
@@ -46,7 +46,7 @@ def feasible_interval(problem: Problem, theta: np.ndarray, index: int, points: i
 def slices(problem: Problem, theta: np.ndarray, points: int, local_points: int) -> pd.DataFrame:
     """Per parameter: J's jumps > JUMP on a slice of `points` across its range, and the local feasible interval."""
     rows = []
-    for index, name in enumerate(PARAMETER_NAMES):
+    for index, name in enumerate(progress(PARAMETER_NAMES, "landscape: slices", "parameter")):
         X = np.repeat(theta[None], points, 0)
         X[:, index] = np.linspace(*problem.bounds[index], points)
         J = problem.evaluate(X).J.to_numpy()
@@ -63,7 +63,7 @@ def samples(problem: Problem, theta: np.ndarray, J: float, count: int, seed: int
     low, high = problem.bounds[:, 0], problem.bounds[:, 1]
     unit = (theta - low) / (high - low)
     rows = []
-    for spread in SPREADS:
+    for spread in progress(SPREADS, "landscape: Gaussian samples", "spread"):
         U = np.clip(unit + spread * rng.standard_normal((count, len(theta))), 0.0, 1.0)
         scores = problem.evaluate(low + U * (high - low))
         rows.append({"sigma (unit coordinates)": spread, "samples": count,
@@ -106,8 +106,8 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the samples (default 0)")
     args = parser.parse_args(argv)
     out_dir = args.out_dir or args.run / "landscape"
-    cuts, spread = report_errors("analysis.landscape", lambda: landscape(args.run, out_dir, args.points, args.points,
-                                                                         args.samples, args.seed))
+    cuts, spread = simulating("analysis.landscape", lambda: landscape(args.run, out_dir, args.points, args.points,
+                                                                      args.samples, args.seed))
     print(markdown_table(cuts), file=sys.stderr)
     print(markdown_table(spread), file=sys.stderr)
     print(f"written to {out_dir}: {', '.join(WRITTEN)}")

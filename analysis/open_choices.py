@@ -6,9 +6,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.common import markdown_table, report_errors, write_text
+from analysis.common import markdown_table, simulating, write_text
 from fpid import store
-from fpid.model.compiling import compile_notice
 from fpid.names import KP0, KU
 from fpid.problem.problem import Problem
 from fpid.settings.compose import compose
@@ -76,8 +75,7 @@ def main(argv=None) -> None:
                         help="where open_choices.parquet and report.md go (default runs/open_choices)")
     parser.add_argument("--seed", type=int, default=0, help="seed of every re-tuning (default 0)")
     args = parser.parse_args(argv)
-    with compile_notice(lambda text: print(f"analysis.open_choices: {text}", file=sys.stderr)):
-        table = report_errors("analysis.open_choices", lambda: evaluate_all(args.seed))
+    table = simulating("analysis.open_choices", lambda: evaluate_all(args.seed))
     store.write_table(table, args.out_dir / "open_choices.parquet")
     text = ["# How much the paper's open choices matter", "",
             f"Each row re-evaluates the baseline fuzzy PID and re-tunes (seed {args.seed}) with one setting of the "

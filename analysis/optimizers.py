@@ -94,7 +94,7 @@ def judge(study: pd.DataFrame, references: pd.DataFrame) -> dict:
                       "problem, so 'within' counts only say how close the runs came to the best of them")
         else:
             source = (f"the best of {len(long)} reference runs and these {len(runs)} runs, found by {found}")
-        stars[problem] = {"star": star, "source": source, "own": long.empty}
+        stars[problem] = {"star": star, "source": source, "own": long.empty, "experiment": runs.experiment.iloc[0]}
     return stars
 
 
@@ -286,7 +286,8 @@ def optimizers(sweep_dir, reference_dirs=()) -> pd.DataFrame:
     write_text(report(groups, stars, references, study), out / text_file)
     for judged in stars.values():
         if judged["own"]:
-            print(f"analysis.optimizers: warning: J* is {judged['source']}", file=sys.stderr)
+            print(f"analysis.optimizers: warning: experiment {judged['experiment']}: J* is only these runs' own best "
+                  "(no --reference run)", file=sys.stderr)
     return study
 
 

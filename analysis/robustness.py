@@ -13,8 +13,8 @@ from analysis.common import (
     check_writable,
     markdown_table,
     progress,
-    report_errors,
     run_config,
+    simulating,
     variant,
     write_text,
 )
@@ -30,7 +30,6 @@ from analysis.envelope import (
 from analysis.fuzzy_layer import effort_split, tuned_plain_pid
 from analysis.robustness_figures import deviation_figure, step_figure
 from fpid import store
-from fpid.model.compiling import compile_notice
 from fpid.model.kernel import TAIL_SHARE
 from fpid.model.plant import deviation_names
 from fpid.names import KD0, KI0, KP0, KU, METRIC_COLUMNS, METRIC_NAMES, PARAMETER_NAMES
@@ -256,10 +255,9 @@ def main(argv=None) -> None:
     parser.add_argument("--noise-std", type=float, default=0.002, help="m")
     args = parser.parse_args(argv)
     disturbance = {"amplitude": args.wave_amplitude, "frequency": args.wave_frequency, "noise_std": args.noise_std}
-    with compile_notice(lambda text: print(f"analysis.robustness: {text}", file=sys.stderr)):
-        table = report_errors("analysis.robustness", lambda: robustness(args.run_dir, args.steps, args.parameters,
-                                                                        args.deviations, disturbance, None,
-                                                                        args.envelope_deviations, args.envelope_steps))
+    table = simulating("analysis.robustness", lambda: robustness(args.run_dir, args.steps, args.parameters,
+                                                                 args.deviations, disturbance, None,
+                                                                 args.envelope_deviations, args.envelope_steps))
     print(f"{len(table)} rows; written to {args.run_dir / 'robustness'}: {', '.join(WRITTEN)}")
 
 

@@ -95,7 +95,7 @@ def test_optimizers_say_what_j_star_was_judged_against(tmp_path, capsys):
     fake_optimizer_run(tmp_path / "study" / "0", "paper", "pso", 0, 40, 1.1)
     alone = optimizers(tmp_path / "study")
     assert "best of these 1 runs themselves" in alone["J* judged against"].iloc[0]
-    assert "warning: J* is the best of these 1 runs themselves" in capsys.readouterr().err
+    assert "J* is only these runs' own best (no --reference run)" in capsys.readouterr().err
     assert "Warning: J* is not a reference" in (tmp_path / "study" / "optimizers" / "report.md").read_text()
     fake_optimizer_run(tmp_path / "references" / "de", "paper", "de", 1000, 400, 1.0)
     fake_optimizer_run(tmp_path / "references" / "robust", "robust", "de", 1000, 400, 0.5)  # another problem

@@ -23,8 +23,10 @@ def optimum_run(tmp_path_factory):
     return directory
 
 
-def test_each_feasible_interval_ends_at_the_first_infeasible_point(optimum_run, tmp_path, problem):
+def test_each_feasible_interval_ends_at_the_first_infeasible_point(optimum_run, tmp_path, problem, capsys):
     cuts, spread = landscape(optimum_run, tmp_path, points=101, local_points=201, count=200)
+    bars = capsys.readouterr().err  # never silent for long: a bar over the slices and one over the spreads
+    assert "landscape: slices" in bars and "6/6" in bars and "landscape: Gaussian samples" in bars and "3/3" in bars
     theta = pd.read_parquet(optimum_run / "params.parquet")[list(PARAMETER_NAMES)].to_numpy(float)[0]
     assert problem.evaluate(theta).feasible.iloc[0]
     for index, row in cuts.iterrows():

@@ -8,6 +8,7 @@ from pathlib import Path
 import numba
 import pytest
 
+from fpid.app.job import reporter
 from fpid.model.compiling import compile_notice
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,3 +40,20 @@ def test_a_cold_font_cache_leaves_the_console_and_run_log_alone(tmp_path):
     assert list((tmp_path / "matplotlib").glob("fontlist-*.json"))  # the cache was built by this run
     for text in (result.stdout, result.stderr, (directory / "run.log").read_text()):
         assert "fontManager" not in text and "font cache" not in text
+
+
+def test_the_bar_clock_starts_at_the_first_batch_so_set_up_time_is_not_in_its_rate():
+    import io
+    from types import SimpleNamespace
+
+    from tqdm import tqdm
+
+    bar = tqdm(total=7650, initial=0, file=io.StringIO())
+    bar.start_t -= 60.0  # as if the optimizer's set-up had taken a minute
+    report, best = reporter(bar), SimpleNamespace(J=1.5, feasible=True)
+    report(30, best)
+    assert bar.initial == 30 and bar.format_dict["elapsed"] < 5.0  # the minute is not the tuning's
+    started = bar.start_t
+    report(60, best)
+    assert bar.start_t == started and bar.initial == 30 and bar.n == 60  # later batches only count
+    bar.close()

@@ -2,10 +2,14 @@
 
 import argparse
 import statistics
+import sys
+import threading
 import time
+from contextlib import contextmanager
 
 import numpy as np
 
+from fpid.model.compiling import compile_notice
 from fpid.problem.problem import Problem
 from fpid.settings.compose import compose
 from fpid.tuning.pool import WorkerPool
@@ -21,6 +25,33 @@ def seconds(function) -> float:
 def spread(timings: list[float]) -> str:
     """Median with the range, in ms."""
     return f"median {statistics.median(timings) * 1e3:.1f} ms (range {min(timings) * 1e3:.0f}-{max(timings) * 1e3:.0f})"
+
+
+def repeated(repeats: int, what: str):
+    """range(repeats) with a bar on stderr that goes when done (the bar moves between timed calls, never in one)."""
+    from tqdm import tqdm
+
+    return tqdm(range(repeats), desc=f"timing {what}", unit="repeat", file=sys.stderr, leave=False, dynamic_ncols=True)
+
+
+@contextmanager
+def ticking(what: str):
+    """The seconds spent so far on stderr, once a second, while the block runs (a subprocess timed whole)."""
+    from tqdm import tqdm
+
+    done = threading.Event()
+    with tqdm(desc=f"timing {what}", bar_format="{desc}: {elapsed}", file=sys.stderr, leave=False) as bar:
+        def tick():
+            while not done.wait(1.0):
+                bar.refresh()
+
+        thread = threading.Thread(target=tick, daemon=True)
+        thread.start()
+        try:
+            yield
+        finally:
+            done.set()
+            thread.join()
 
 
 def vector_path() -> str:
@@ -50,7 +81,7 @@ def paired(problem: Problem, X: np.ndarray, repeats: int) -> dict[str, list[floa
     for fast in (False, True):
         problem.fast = fast
         problem.raw_metrics(X)
-    for _ in range(repeats):
+    for _ in repeated(repeats, f"both kernels on {X.shape[0]} particles"):
         for name, fast in (("reference", False), ("simd", True)):
             problem.fast = fast
             timings[name].append(seconds(lambda: problem.raw_metrics(X)))
@@ -58,11 +89,11 @@ def paired(problem: Problem, X: np.ndarray, repeats: int) -> dict[str, list[floa
     return timings
 
 
-def kernels(problem: Problem, counts, repeats: int) -> None:
-    """Print both kernels' particle-steps per second on one core and their paired ratio."""
+def kernels(problem: Problem, counts, repeats: int, path: str) -> None:
+    """Print both kernels' particle-steps per second on one core and their paired ratio; path: vector_path()."""
     samples = problem.settings.sim.samples
     lower, upper = problem.bounds.T
-    print(f"kernels on one core, {vector_path()}; timed alternately:")
+    print(f"kernels on one core, {path}; timed alternately:")
     for count in counts:
         X = np.random.default_rng(0).uniform(lower, upper, (count, lower.size))
         timings = paired(problem, X, repeats)
@@ -79,7 +110,7 @@ def scenarios(X: np.ndarray, repeats: int) -> None:
     conditions, steps = robust.conditions, X.shape[0] * robust.settings.sim.samples
     single, batched = [], []
     robust.raw_metrics(X)
-    for _ in range(repeats):  # alternately, so both see the same machine
+    for _ in repeated(repeats, f"{X.shape[0]} candidates x {conditions} conditions"):  # alternately: one machine
         single.append(seconds(lambda: robust.raw_metrics(X, conditions=1)))
         batched.append(seconds(lambda: robust.raw_metrics(X)))
     single_rate = steps / statistics.median(single)
@@ -94,7 +125,7 @@ def pool(problem: Problem, X: np.ndarray, repeats: int) -> float:
     with WorkerPool(problem, 1) as one, WorkerPool(problem, 2) as two:
         one(X), two(X)
         timings = {1: [], 2: []}
-        for _ in range(repeats):
+        for _ in repeated(repeats, "1 and 2 workers"):
             timings[1].append(seconds(lambda: one(X)))
             timings[2].append(seconds(lambda: two(X)))
     ratios = [a / b for a, b in zip(timings[1], timings[2], strict=True)]
@@ -110,7 +141,6 @@ def pool(problem: Problem, X: np.ndarray, repeats: int) -> float:
 def wall(command: list[str]) -> float:
     """Wall time (s) of one command line run from the repository root; RuntimeError when it fails."""
     import subprocess
-    import sys
     from pathlib import Path
 
     start = time.perf_counter()
@@ -130,13 +160,14 @@ def runs(count: int, jobs: int, rate: float, problem: Problem) -> None:
 
     with tempfile.TemporaryDirectory() as folder:
         times = [wall(["-m", "fpid.run", "+experiment=paper", "progress=false", f"hydra.run.dir={folder}/run{i}"])
-                 for i in range(count + 1)][1:]  # the first warms the caches
+                 for i in repeated(count + 1, "warm paper runs")][1:]  # the first warms the caches
         print(f"warm paper run (figures and traces): median {statistics.median(times):.2f} s of {count} "
               f"(range {min(times):.2f}-{max(times):.2f})")
         if jobs:
-            took = wall(["-m", "fpid.run", "-m", "+experiment=paper", f"seed=range(0,{jobs})", "figures=false",
-                         "traces=false", "progress=false", "workers=1", "hydra/launcher=joblib",
-                         "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={folder}/sweep"])
+            with ticking(f"a {jobs}-job seed sweep"):
+                took = wall(["-m", "fpid.run", "-m", "+experiment=paper", f"seed=range(0,{jobs})", "figures=false",
+                             "traces=false", "progress=false", "workers=1", "hydra/launcher=joblib",
+                             "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={folder}/sweep"])
             settings = problem.settings
             compute = jobs * settings.optimizer.budget * settings.sim.samples / rate
             print(f"{jobs}-job seed sweep (joblib, 2 jobs at a time, workers=1): {took:.1f} s wall, "
@@ -152,10 +183,12 @@ def main(argv=None) -> None:
     parser.add_argument("--sweep-jobs", type=int, default=0,
                         help="with --warm-runs: also time a seed sweep of this size")
     args = parser.parse_args(argv)
-    problem = Problem(compose("paper"))
-    kernels(problem, args.particles, args.repeats)
-    X = np.random.default_rng(0).uniform(*problem.bounds.T, (args.particles[0], 6))
-    scenarios(X, args.repeats)
+    path = vector_path()  # compiles its probe every time: outside the compile notice
+    with compile_notice(lambda text: print(f"fpid.bench: {text}", file=sys.stderr)):
+        problem = Problem(compose("paper"))
+        kernels(problem, args.particles, args.repeats, path)
+        X = np.random.default_rng(0).uniform(*problem.bounds.T, (args.particles[0], 6))
+        scenarios(X, args.repeats)
     rate = pool(problem, X, args.repeats)
     if args.warm_runs:
         runs(args.warm_runs, args.sweep_jobs, rate, problem)

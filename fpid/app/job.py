@@ -3,6 +3,7 @@
 import os
 import shutil
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -45,12 +46,22 @@ def progress_bar(total: int, name: str, enabled: bool, done: int = 0):
 
 
 def reporter(bar):
-    """tune's on_batch: the bar's count, best J and feasibility after each batch (nothing without a bar)."""
+    """tune's on_batch: the bar's count, best J and feasibility after each batch (nothing without a bar).
+
+    The bar's clock restarts at the first batch, so the optimizer's set-up (about a second to import pymoo and pycma)
+    does not enter its rate and first ETA.
+    """
+
+    first = True
 
     def report(evaluations, best):
-        if bar is not None:
-            bar.n = evaluations
-            bar.set_postfix(best_J=f"{best.J:.4f}", feasible=bool(best.feasible))
+        nonlocal first
+        if bar is None:
+            return
+        if first:  # the first batch of this process: the clock starts here, counting from it
+            bar.initial, bar.start_t, first = evaluations, time.time(), False  # tqdm clocks by time.time
+        bar.n = evaluations
+        bar.set_postfix(best_J=f"{best.J:.4f}", feasible=bool(best.feasible))
 
     return report
 

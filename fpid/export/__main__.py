@@ -33,11 +33,13 @@ def main(argv=None) -> int:
     args = arguments(sys.argv[1:] if argv is None else argv)
     started = time.perf_counter()
     from fpid.export import export_run
+    from fpid.model.compiling import compile_notice
     from fpid.store.files import RunFileError
 
     try:
-        result = export_run(args.run_dir, args.controller, args.out, args.precision, args.prefix,
-                            not args.no_trace_check)
+        with compile_notice(lambda text: print(f"fpid.export: {text}", file=sys.stderr)):
+            result = export_run(args.run_dir, args.controller, args.out, args.precision, args.prefix,
+                                not args.no_trace_check)
     except (ValueError, RunFileError) as error:
         print(f"fpid.export: error: {error}", file=sys.stderr)
         return 2

@@ -4,6 +4,7 @@ import re
 import shutil
 import subprocess
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 
 from fpid.export.harness import read_vectors
@@ -15,6 +16,7 @@ STRICT = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-ffp-
 CLOCK_HZ = 100e6  # the issue's 100 MHz Cortex-M4
 FLAT_CPI = 1.25  # assumed cycles per instruction for the simple estimate (zero-wait-state memory)
 WINDOW = (1000, 500)  # counted samples: first, count (paper: t = 1.0..1.5 s, the step, saturation and transient)
+TRACE_CHUNK = 1 << 18  # trace lines between two progress calls
 QEMU_CPU = "max"  # qemu-arm 7.2's user mode aborts on M-profile CPUs; "max" runs the same Thumb-2/VFP binary
 
 DRIVER = r"""
@@ -160,17 +162,20 @@ def cycles(mnemonic: str, operands: str, taken: bool) -> int:
     return cost
 
 
-def count(elf: Path) -> tuple[int, Counter, Counter, int, int]:
+def count(elf: Path, traced: Callable[[int], None] = lambda lines: None) -> tuple[int, Counter, Counter, int, int]:
     """Run the driver under qemu-arm, one instruction per trace line, and count what runs between the markers.
 
-    Returns the exit status, instructions and entries (calls) per symbol, estimated cycles and the steps counted.
+    traced(n) is called after every TRACE_CHUNK trace lines (a progress bar). Returns the exit status, instructions
+    and entries (calls) per symbol, estimated cycles and the steps counted.
     """
     table = disassembly(elf)
     process = subprocess.Popen(["qemu-arm", "-cpu", QEMU_CPU, "-singlestep", "-d", "exec,nochain", str(elf)],
                                stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, bufsize=1 << 20)
     symbols, entries, cycle_total, steps = Counter(), Counter(), 0, 0
     counting, previous, previous_symbol = False, None, None
-    for line in process.stderr:
+    for number, line in enumerate(process.stderr, 1):
+        if number % TRACE_CHUNK == 0:
+            traced(TRACE_CHUNK)
         if not line.startswith("Trace"):
             continue
         fields = line.split("[", 1)[1].split("]", 1)
@@ -196,14 +201,15 @@ def count(elf: Path) -> tuple[int, Counter, Counter, int, int]:
     return status, symbols, entries, cycle_total, steps
 
 
-def estimate(directory: Path, prefix: str, precision: str) -> dict | None:
+def estimate(directory: Path, prefix: str, precision: str,
+             traced: Callable[[int], None] = lambda lines: None) -> dict | None:
     """Size, instructions per step and the time per step at 100 MHz (two estimates), or None without the tools."""
     if not available():
         return None
     header = (directory / "main.c").read_text()
     tolerance = float.fromhex(re.search(r"#define TOLERANCE \((\S+)\)", header).group(1))
     elf, size = build(directory, prefix, precision, tolerance)
-    status, symbols, entries, cycle_total, steps = count(elf)
+    status, symbols, entries, cycle_total, steps = count(elf, traced)
     steps = max(steps, 1)
     instructions = sum(symbols.values())
     soft = sum(n for name, n in symbols.items() if name.startswith("__"))

@@ -6,6 +6,7 @@ import re
 import shutil
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from fpid.export import cortex_m4
@@ -157,15 +158,22 @@ def callgrind(directory: Path, prefix: str) -> dict | None:
     return {"instructions_per_step": total / steps, "steps": steps}
 
 
-def measure(directory: Path, repeats: int = 201) -> dict:
-    """Every cost figure of one export folder."""
+def measure(directory: Path, repeats: int = 201, say: Callable[[str], None] = lambda text: None) -> dict:
+    """Every cost figure of one export folder; say(text) announces each stage (the Cortex-M4 one with a bar)."""
     directory = Path(directory).resolve()
     prefix, precision = export_facts(directory)
     (directory / "cost").mkdir(exist_ok=True)
+    say(f"{directory.name}: timing {repeats} replays of the vectors on this host, the object's size, callgrind")
     figures = {"folder": str(directory), "prefix": prefix, "precision": precision,
                "host": host_timing(directory, prefix, precision, repeats),
                "size_host_o": object_size(directory, prefix), "callgrind": callgrind(directory, prefix)}
-    figures["cortex_m4"] = cortex_m4.estimate(directory, prefix, precision)
+    if not cortex_m4.available():
+        say(f"{directory.name}: no Cortex-M4 figures ({cortex_m4.TOOLCHAIN} or qemu-arm not on PATH)")
+    from tqdm import tqdm
+
+    with tqdm(desc=f"{directory.name}: Cortex-M4 instructions traced under qemu", unit="", unit_scale=True,
+              file=sys.stderr, dynamic_ncols=True, disable=not cortex_m4.available()) as bar:
+        figures["cortex_m4"] = cortex_m4.estimate(directory, prefix, precision, bar.update)
     return figures
 
 
@@ -176,7 +184,8 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=201, help="replays of the vectors timed (median taken)")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     for folder in args.folders:
-        print(json.dumps(measure(Path(folder), args.repeats), indent=1))
+        print(json.dumps(measure(Path(folder), args.repeats, lambda text: print(f"fpid.export.cost: {text}",
+                                                                                 file=sys.stderr)), indent=1))
     return 0
 
 
