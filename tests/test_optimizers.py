@@ -1,5 +1,6 @@
 """Every optimizer through the one tuning loop: budget, history, best, bit-exact resume, shared Optuna storage."""
 
+import signal
 import subprocess
 import sys
 import time
@@ -160,24 +161,31 @@ def test_the_trials_a_killed_process_left_running_are_failed_by_the_next_process
                                text=True)
     running = optuna.trial.TrialState.RUNNING
     deadline = time.monotonic() + 120
-    while True:
-        assert time.monotonic() < deadline and process.poll() is None
+
+    def running_trials() -> list:
         try:
-            trials = optuna.load_study(study_name="shared", storage=url).get_trials(states=(running,))
-        except Exception:  # the study's tables are not there yet
-            trials = []
-        if len(trials) == 15 and all("fpid_owner" in trial.user_attrs for trial in trials):
-            break
+            return optuna.load_study(study_name="shared", storage=url).get_trials(states=(running,))
+        except Exception:  # the study's tables are not there yet, or the stopped process holds the lock
+            return []
+
+    while True:  # stopped (SIGSTOP) where it holds running trials of its own, then killed
+        assert time.monotonic() < deadline and process.poll() is None
+        if len(running_trials()) == 15:
+            process.send_signal(signal.SIGSTOP)
+            if any("fpid_owner" in trial.user_attrs for trial in running_trials()):
+                break
+            process.send_signal(signal.SIGCONT)
         time.sleep(0.05)
     process.kill()
     process.wait(timeout=60)
-    orphans = {trial.number for trial in optuna.load_study(study_name="shared", storage=url).get_trials(
-        states=(running,))}
-    assert orphans  # the killed process was evaluating a batch (some of it may have been told)
+    left = optuna.load_study(study_name="shared", storage=url).get_trials(states=(running,))
+    orphans = {trial.number for trial in left if "fpid_owner" in trial.user_attrs}
+    unowned = {trial.number for trial in left} - orphans  # killed in the ms between a trial's creation and its owner
+    assert orphans and len(unowned) <= 1  # the killed process was asking or evaluating a batch
     resumed = subprocess.run(command(15, "next"), cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     assert f"{len(orphans)} trials of study shared were left running by a process that is gone: marked failed" \
         in resumed.stderr
     study = optuna.load_study(study_name="shared", storage=url)
-    assert not study.get_trials(states=(running,))
+    assert {trial.number for trial in study.get_trials(states=(running,))} == unowned
     assert {trial.number for trial in study.get_trials(states=(optuna.trial.TrialState.FAIL,))} == orphans

@@ -93,11 +93,22 @@ class TreeParzen:
 
     def ask(self) -> np.ndarray:
         """batch_size new trials' parameters (n, 6)."""
-        self.trials = [self.study.ask(self.distributions) for _ in range(self.batch)]
-        if not self.replayable:  # in a shared storage: whose trials they are, should this process die
-            for trial in self.trials:
-                trial.set_user_attr(OWNER, self.owner)
+        self.trials = [self.study.ask(self.distributions) if self.replayable else self.owned_trial()
+                       for _ in range(self.batch)]
         return np.array([[trial.params[key] for key in self.names] for trial in self.trials], dtype=float)
+
+    def owned_trial(self):
+        """One asked trial of a shared storage, its owner recorded before the sampler chooses its parameters.
+
+        Optuna's ask(distributions) creates the RUNNING trial, then samples (tens of ms for TPE): an owner set after it
+        would leave that long a window in which a killed process's trial has none. Here the window is the trial's
+        creation and one write (a few ms); the parameters are the same as ask(distributions) would choose.
+        """
+        trial = self.study.ask()
+        trial.set_user_attr(OWNER, self.owner)
+        for key, distribution in self.distributions.items():
+            trial.suggest_float(key, distribution.low, distribution.high)
+        return trial
 
     def tell(self, scored) -> None:
         """Complete the asked trials with J, or with the objective and the violation as a constraint."""
