@@ -48,7 +48,8 @@ def test_the_bar_clock_starts_at_the_first_batch_so_set_up_time_is_not_in_its_ra
 
     from tqdm import tqdm
 
-    bar = tqdm(total=7650, initial=0, file=io.StringIO())
+    shown = io.StringIO()
+    bar = tqdm(total=7650, initial=0, file=shown)
     bar.start_t -= 60.0  # as if the optimizer's set-up had taken a minute
     report, best = reporter(bar), SimpleNamespace(J=1.5, feasible=True)
     report(30, best)
@@ -57,3 +58,5 @@ def test_the_bar_clock_starts_at_the_first_batch_so_set_up_time_is_not_in_its_ra
     report(60, best)
     assert bar.start_t == started and bar.initial == 30 and bar.n == 60  # later batches only count
     bar.close()
+    last = shown.getvalue().split("\r")[-1]
+    assert "60/7650" in last and last.endswith("\n")  # close() writes the final frame and its newline

@@ -58,8 +58,9 @@ def reporter(bar):
         nonlocal first
         if bar is None:
             return
-        if first:  # the first batch of this process: the clock starts here, counting from it
-            bar.initial, bar.start_t, first = evaluations, time.time(), False  # tqdm clocks by time.time
+        if first:  # the first batch of this process: the clock starts here, counting from it (tqdm clocks by time.time;
+            now = time.time()  # its last print no earlier, or close() would think the bar never shown)
+            bar.initial, bar.start_t, bar.last_print_t, first = evaluations, now, now, False
         bar.n = evaluations
         bar.set_postfix(best_J=f"{best.J:.4f}", feasible=bool(best.feasible))
 
