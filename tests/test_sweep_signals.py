@@ -55,3 +55,19 @@ def test_the_workers_of_a_killed_parent_exit(tmp_path):
     while time.monotonic() < deadline and any(alive(pid) for pid in processes):
         time.sleep(0.1)
     assert not [pid for pid in processes if alive(pid)]
+
+
+def test_a_worker_blocked_after_its_job_exits_once_its_parent_is_gone():
+    """An idle launcher worker waits on its own queue for ever (it holds the pipe's write end): the watchdog ends it."""
+    blocked = ("import os; from fpid.processes import exit_after_parent; exit_after_parent(os.getppid(), grace_s=0.5, "
+               "poll_s=0.1); reader, writer = os.pipe(); print(os.getpid(), flush=True); os.read(reader, 1)")
+    parent = subprocess.Popen([sys.executable, "-c", "import subprocess, sys, time; subprocess.Popen([sys.executable, "
+                               f"'-c', {blocked!r}]); time.sleep(60)"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    child = int(parent.stdout.readline())
+    assert alive(child)
+    parent.kill()
+    parent.wait(timeout=10)
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline and alive(child):
+        time.sleep(0.05)
+    assert not alive(child)

@@ -19,7 +19,7 @@ from omegaconf import DictConfig
 
 from fpid.app import sweep_resume, sweep_signals
 from fpid.app.preflight import FOUND, check_experiment, check_folder
-from fpid.processes import die_with_parent
+from fpid.processes import die_with_parent, exit_after_parent
 from fpid.settings.digest import check_same_settings
 from fpid.settings.known import unknown_key_error
 from fpid.settings.location import CONFIG_DIR
@@ -136,7 +136,8 @@ def main(cfg: DictConfig) -> None:
     sweep_dir = Path(hydra_config.sweep.dir) if hydra_config.mode == RunMode.MULTIRUN else None
     previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     if multiprocessing.parent_process() is not None:  # a job in a launcher's worker (loky): end with the sweep
-        die_with_parent(os.getppid())
+        die_with_parent(os.getppid())  # the job: SIGTERM, so it saves its checkpoint
+        exit_after_parent(os.getppid())  # the worker, whatever it does then (an idle one waits on its queue for ever)
     record = None
     try:
         settings = Settings.parse(cfg)
