@@ -112,6 +112,17 @@ def envelope_figure(table: pd.DataFrame, labels: dict):
     return figure
 
 
+SHARES = ("feasible and stable", "stable")  # envelope_summary's columns that are shares of the cells
+
+
+def shown_summary(summary: pd.DataFrame) -> pd.DataFrame:
+    """envelope_summary for reading: its shares as percentages of the cells (the table keeps them as fractions)."""
+    shown = summary.copy()
+    for name in SHARES:
+        shown[name] = [f"{value * 100:.1f} %" for value in summary[name]]
+    return shown
+
+
 def envelope_section(summary: pd.DataFrame, deviations, steps) -> str:
     """Markdown: the envelope table, the price of robustness when the run has a nominally tuned twin."""
     spread = ", ".join(f"{value * 100:+g}" for value in deviations)
@@ -120,7 +131,7 @@ def envelope_section(summary: pd.DataFrame, deviations, steps) -> str:
              f"({', '.join(f'{s:g}' for s in steps)} m), the controllers not re-tuned. Feasible: energy and "
              "saturation within the constraints against the baseline fuzzy PID in the same cell, and stable "
              "(settled by the end, not oscillating over the last "
-             "fifth).", "", markdown_table(summary), ""]
+             "fifth).", "", markdown_table(shown_summary(summary)), ""]
     rows = summary.set_index("controller")
     if NOMINAL in rows.index:
         price = rows.loc["pso_fuzzy_pid", "nominal J"] / rows.loc[NOMINAL, "nominal J"] - 1.0

@@ -26,6 +26,7 @@ from analysis.envelope import (
     envelope_summary,
     envelope_table,
     nominal_j,
+    shown_summary,
 )
 from analysis.fuzzy_layer import effort_split, tuned_plain_pid
 from analysis.robustness_figures import deviation_figure, step_figure
@@ -213,7 +214,7 @@ def robustness(run_dir, steps=(0.5, 1.0, 2.0, 5.0), parameters=("gain", "den_s3"
     table = robustness_table(nominal_config(cfg), params, steps, parameters, deviations, disturbance, staircase)
     envelope = envelope_table(cfg, params, envelope_deviations, envelope_steps)
     summary = envelope_summary(envelope, nominal_j(cfg, params))
-    print(markdown_table(summary))
+    print(markdown_table(shown_summary(summary)))
     text = report(table, run_metrics, fuzzy_section(cfg, params), step,
                   envelope_section(summary, envelope_deviations, envelope_steps))
     out = run_dir / "robustness"

@@ -175,3 +175,5 @@ def test_a_robust_run_tunes_both_and_robustness_compares_them_over_the_envelope(
     assert (baseline.ITAE_ratio == 1.0).all() and baseline.feasible.equals(baseline.stable)
     report = (directory / "robustness" / "report.md").read_text()
     assert "Price of robustness" in report and (directory / "robustness" / "envelope.png").stat().st_size > 1000
+    share = (baseline.feasible & baseline.stable).mean() * 100  # the envelope's shares read as percentages
+    assert f"| fuzzy_pid | 16 | {share:.1f} % |" in report
