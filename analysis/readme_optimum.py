@@ -171,8 +171,11 @@ def parameter_cell(row, name: str) -> str:
 SECTIONS = {"budgets": budgets, "seeds": seeds, "soft": soft, "box": box}
 
 
-def record_study(study: Path, data: Path, name: str) -> list[Path]:
-    """NAME.csv and NAME_references.csv from an analysis.optimizers folder (optimizers.parquet, references.parquet)."""
+def record_study(study: Path, data: Path, name: str, scored=None) -> list[Path]:
+    """NAME.csv and NAME_references.csv from an analysis.optimizers folder (optimizers.parquet, references.parquet).
+
+    scored(references): more columns for the references (joined on their index), or None.
+    """
     columns = ["optimizer", "seed", "budget", "best J", "feasible", *PARAMETER_NAMES,
                "evaluations to within 1 % of J*", "evaluations to within 0.1 % of J*",
                "ask+tell share (median batch)", "wall s", "J*"]
@@ -180,8 +183,8 @@ def record_study(study: Path, data: Path, name: str) -> list[Path]:
     write_csv(store.read_table(study / "optimizers.parquet")[columns], paths[0])
     references = store.read_table(study / "references.parquet")[["optimizer", "seed", "budget", "best J", "feasible",
                                                                   *PARAMETER_NAMES]]
-    if name == "soft":
-        references = references.join(samples_scores(references))
+    if scored is not None:
+        references = references.join(scored(references))
     write_csv(references, paths[1])
     return paths
 
@@ -205,7 +208,7 @@ def record_budgets(study: Path, data: Path) -> list[Path]:
 
 def record_soft(study: Path, data: Path) -> list[Path]:
     """soft.csv, soft_references.csv: the soft measure's study, references scored under samples too."""
-    return record_study(study, data, "soft")
+    return record_study(study, data, "soft", samples_scores)
 
 
 def record_seeds(sweeps: list[Path], data: Path) -> list[Path]:
