@@ -67,12 +67,13 @@ def reporter(bar):
     return report
 
 
-def tune_with_bar(problem: Problem, workers: int, name: str, progress: bool) -> np.ndarray:
-    """The best parameters of problem's optimizer, tuned in a pool of workers with a bar named name (progress)."""
-    with WorkerPool(problem, workers) as pool:
-        bar = progress_bar(problem.settings.optimizer.budget, name, progress and problem.settings.optimizer.budget > 0)
+def tune_with_bar(problem: Problem, workers: int, name: str, progress: bool, done: int = 0, **options):
+    """tune(problem, **options) in a pool of workers with a bar named name (progress); done: evaluations resumed."""
+    budget = problem.settings.optimizer.budget
+    with WorkerPool(problem, workers) as pool:  # started before the bar, so its first rate is the tuning's own
+        bar = progress_bar(budget, name, progress and budget > 0, done)
         try:
-            return tune(problem, evaluator=pool, on_batch=reporter(bar)).best_theta
+            return tune(problem, evaluator=pool, on_batch=reporter(bar), **options)
         finally:
             if bar is not None:
                 bar.close()
@@ -98,7 +99,7 @@ def eq7_optimum(cfg: DictConfig, workers: int) -> pd.Series:
     single = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
     single.optimizer = group_option("optimizer", "pso")
     problem = Problem(single)
-    theta = tune_with_bar(problem, workers, "pso on eq. 7", bool(cfg.get("progress", True)))
+    theta = tune_with_bar(problem, workers, "pso on eq. 7", bool(cfg.get("progress", True))).best_theta
     return pd.concat([pd.Series(theta, index=list(problem.names)), problem.evaluate(theta).iloc[0]])
 
 
@@ -106,7 +107,7 @@ def tune_nominal(cfg: DictConfig, workers: int) -> tuple[np.ndarray, Problem]:
     """The best parameters of the same optimizer and seed on the nominal problem, and that problem."""
     problem = Problem(nominal_config(cfg))
     name = f"{problem.settings.optimizer.name}, nominal twin"
-    return tune_with_bar(problem, workers, name, bool(cfg.get("progress", True))), problem
+    return tune_with_bar(problem, workers, name, bool(cfg.get("progress", True))).best_theta, problem
 
 
 def write_front(problem: Problem, result, directory: Path, draw: bool, eq7: pd.Series) -> None:
@@ -183,14 +184,8 @@ def _tune_and_write(cfg: DictConfig, directory: Path, problem: Problem, resume: 
         say(directory, f"fpid: resuming {directory} after batch {size[0]} ({size[1]} of {optimizer.budget} "
             "evaluations done)", sys.stderr)
     workers = problem.settings.workers
-    with WorkerPool(problem, workers) as pool:  # started before the bar, so its first rate is the tuning's own
-        bar = progress_bar(optimizer.budget, optimizer.name, bool(cfg.get("progress", True)) and optimizer.budget > 0,
-                           size[1] if size is not None else 0)
-        try:
-            result = tune(problem, evaluator=pool, checkpoint=directory, resume=resume, on_batch=reporter(bar))
-        finally:
-            if bar is not None:
-                bar.close()
+    result = tune_with_bar(problem, workers, optimizer.name, bool(cfg.get("progress", True)),
+                           size[1] if size is not None else 0, checkpoint=directory, resume=resume)
     if optimizer.name in MULTI_OBJECTIVE:
         write_front(problem, result, directory, bool(cfg.get("figures", True)), eq7_optimum(cfg, workers))
     parameters = controllers(problem, result.best_theta)
