@@ -170,7 +170,7 @@ def test_the_trials_a_killed_process_left_running_are_failed_by_the_next_process
 
     while True:  # stopped (SIGSTOP) where it holds running trials of its own, then killed
         assert time.monotonic() < deadline and process.poll() is None
-        if len(running_trials()) == 15:
+        if running_trials():  # asking a batch (its trials are created one by one) or evaluating it
             process.send_signal(signal.SIGSTOP)
             if any("fpid_owner" in trial.user_attrs for trial in running_trials()):
                 break
