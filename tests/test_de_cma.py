@@ -1,4 +1,4 @@
-"""optimizer=de_cma: DE then CMA-ES hops through the one loop; pycma's BoundTransform asks, replay, budgets."""
+"""optimizer=de_cma: DE then CMA-ES hops through the one loop; the hop's asks against the library, replay, budgets."""
 
 import numpy as np
 import pandas as pd
@@ -65,32 +65,36 @@ def test_an_interrupted_run_resumes_bit_for_bit(tmp_path):
     pd.testing.assert_frame_equal(resumed.history, straight.history)
 
 
-def test_a_hop_asks_what_pycma_with_bound_transform_asks():
-    """The hop's vectorised box mapping against pycma's own BoundTransform, the start on two bounds, bit for bit."""
+def test_a_hop_asks_what_the_cmaes_library_asks_through_pycma_bound_transform():
+    """The hop against cmaes.CMA with the same seed, each candidate mapped by pycma's BoundTransform, bit for bit.
+
+    The start sits on two bounds (Kp0 on its upper one, Ki0 at 0), as the paper problem's optimum does.
+    """
     import cma
+    import cmaes
 
     problem = fpid.Problem(config(1000, "optimizer.de_evaluations=0", "optimizer.hop_popsize=12",
                                   "optimizer.hop_evaluations=600", "optimizer.steps=[0.2]"))
     problem.baseline[0], problem.baseline[1] = problem.bounds[0, 1], problem.bounds[1, 0]  # kp0 on top, ki0 at 0
     adapter = make_optimizer(problem, np.random.default_rng(7))
-    twin = np.random.Generator(type(adapter.sampling.bit_generator)())
-    twin.bit_generator.state = adapter.sampling.bit_generator.state
+    twin = np.random.Generator(type(adapter.seeds.bit_generator)())
+    twin.bit_generator.state = adapter.seeds.bit_generator.state
     start = adapter.best_unit.copy()
     assert start[0] == 1.0 and start[1] == 0.0
-    official = cma.CMAEvolutionStrategy(start, 0.2, {
-        "popsize": 12, "bounds": [0, 1], "BoundaryHandler": cma.BoundTransform, "seed": np.nan,
-        "randn": lambda *shape: twin.standard_normal(shape), "verbose": -9, "verb_log": 0, "verb_disp": 0})
+    box = cma.BoundTransform([0, 1])
+    official = cmaes.CMA(mean=box.inverse(start), sigma=0.2, population_size=12, seed=int(twin.integers(2**31)))
     target = np.array([1.0, 0.0, 0.4, 0.2, 0.03, 0.97])
+    lower, upper = problem.bounds.T
     for _ in range(50):
         X = adapter.ask()
-        U = np.array(official.ask())
+        genotypes = [official.ask() for _ in range(12)]
+        U = np.array([box.transform(genotype) for genotype in genotypes])
         np.testing.assert_array_equal(adapter.unit, U)
-        lower, upper = problem.bounds.T
         np.testing.assert_array_equal(X, np.clip(lower + U * (upper - lower), lower, upper))
         J = np.floor(1e3 * np.sum((U - target) ** 2, axis=1)) / 1e3 + 1e-6 * U[:, 2]  # a staircase
         adapter.tell({"J": J})
-        official.tell(list(U), J.tolist())
-    assert adapter.hops == 1
+        official.tell(list(zip(genotypes, J.tolist())))
+    assert adapter.hops == 1 and np.all((U >= 0) & (U <= 1))
 
 
 @pytest.mark.parametrize("override, message", [

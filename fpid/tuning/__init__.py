@@ -1,4 +1,4 @@
-"""Tuning: the ask/tell loop, the worker pool, the paper's PSO and the adapters over pymoo, pycma and Optuna."""
+"""Tuning: the ask/tell loop, the worker pool, the paper's PSO and the adapters over pymoo, pycma, cmaes and Optuna."""
 
 from fpid.lazy import attributes
 
