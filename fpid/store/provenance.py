@@ -13,7 +13,8 @@ from pathlib import Path
 
 from fpid.store.files import CHECKPOINT, atomic_path
 
-PACKAGES = ("fpid", "numpy", "scipy", "numba", "pandas", "pyarrow", "hydra-core", "mcap", "pymoo", "optuna")
+PACKAGES = ("fpid", "numpy", "scipy", "numba", "pandas", "pyarrow", "hydra-core", "mcap", "pymoo", "cma", "cmaes",
+            "optuna")  # the optimizers' libraries too: their versions decide a tuned result
 ROOT = Path(__file__).resolve().parents[2]  # the checkout (or, installed, the folder holding the package)
 
 
