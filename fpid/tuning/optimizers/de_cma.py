@@ -11,7 +11,8 @@ The hop's CMA-ES runs without bounds in pycma's BoundTransform genotype space, a
 mapped into the box with pycma's own BoundTransform arithmetic, all candidates in one call (the same points
 as pycma's per-candidate BoundTransform, tests/test_de_cma.py). `cmaes` rather than pycma for the hops: a
 generation's ask and tell take about a third of pycma's time and a hop starts in 0.1 ms instead of 2 ms,
-which brings the optimizer's own time under 10 % of the closed loops' (README, "The optimum every time").
+which brings the optimizer's own time to 9.6 % of the closed loops' at the median batch (11 % over a whole
+run, where pymoo's DE generations weigh in; README, "The optimum every time").
 Each hop's seed is drawn from the run's generator; `cmaes` draws its deviates from a RandomState so seeded.
 """
 
