@@ -5,8 +5,8 @@ import pandas as pd
 import pytest
 
 import fpid
-from fpid import store
 from fpid.tuning.optimizers import make_optimizer
+from tests.interrupting import interrupted_then_resumed
 
 SMALL = ["optimizer=de_cma", "optimizer.pop_size=8", "optimizer.de_evaluations=24", "optimizer.hop_popsize=8",
          "optimizer.hop_evaluations=32", "sim.duration=2", "workers=1", "seed=4"]
@@ -15,10 +15,6 @@ SMALL = ["optimizer=de_cma", "optimizer.pop_size=8", "optimizer.de_evaluations=2
 def config(budget: int, *extra):
     """A short paper problem: three DE generations of 8, then hops of four CMA-ES generations of 8."""
     return fpid.compose("paper", [f"optimizer.budget={budget}", *SMALL, *extra])
-
-
-class Stop(Exception):
-    """Raised by a progress callback to interrupt a run."""
 
 
 def test_de_then_hops_spend_exactly_the_budget_in_the_bounds():
@@ -51,17 +47,8 @@ def test_the_global_random_state_is_neither_used_nor_touched():
 
 
 def test_an_interrupted_run_resumes_bit_for_bit(tmp_path):
-    cfg = config(100)
-    straight = fpid.tune(cfg)
-
-    def stop_in_the_hops(evaluations, best):
-        if evaluations >= 56:
-            raise Stop
-
-    with pytest.raises(Stop):
-        fpid.tune(cfg, checkpoint=tmp_path, on_batch=stop_in_the_hops)
-    assert 56 <= sum(len(batch) for batch in store.read_checkpoint(tmp_path).batches) < 100
-    resumed = fpid.tune(cfg, checkpoint=tmp_path, resume=True)
+    straight, resumed, saved = interrupted_then_resumed(config(100), tmp_path, 56)  # stopped in the hops
+    assert 56 <= saved < 100
     pd.testing.assert_frame_equal(resumed.history, straight.history)
 
 

@@ -13,6 +13,7 @@ import pytest
 
 import fpid
 from fpid import store
+from tests.interrupting import interrupted_then_resumed
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = ["pso", "de", "ga", "cmaes", "tpe", "random"]
@@ -24,10 +25,6 @@ def config(name: str, budget: int = 50, *extra):
     """A short paper problem tuned by optimizer `name` in batches of 8."""
     return fpid.compose("paper", [f"optimizer={name}", f"optimizer.budget={budget}", f"optimizer.{SIZES[name]}=8",
                                   "sim.duration=2", "workers=1", "seed=4", *extra])
-
-
-class Stop(Exception):
-    """Raised by a progress callback to interrupt a run."""
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -52,18 +49,8 @@ def test_the_same_seed_gives_the_same_history(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_an_interrupted_run_resumes_bit_for_bit(tmp_path, name):
-    cfg = config(name)
-    straight = fpid.tune(cfg)
-
-    def stop_after_three(evaluations, best):
-        if evaluations >= 24:
-            raise Stop
-
-    with pytest.raises(Stop):
-        fpid.tune(cfg, checkpoint=tmp_path, on_batch=stop_after_three)
-    saved = sum(len(batch) for batch in store.read_checkpoint(tmp_path).batches)
+    straight, resumed, saved = interrupted_then_resumed(config(name), tmp_path, 24)  # after three batches of 8
     assert 24 <= saved < 50
-    resumed = fpid.tune(cfg, checkpoint=tmp_path, resume=True)
     pd.testing.assert_frame_equal(resumed.history, straight.history)
     np.testing.assert_array_equal(resumed.best_theta, straight.best_theta)
 

@@ -13,6 +13,7 @@ import pytest
 import fpid
 from fpid import store
 from fpid.store.checkpoint import CHECKPOINT_TABLE
+from tests.interrupting import Stop, stop_after
 
 ROOT = Path(__file__).resolve().parent.parent
 RUN = ["+experiment=paper", "optimizer.budget=1200", "optimizer.swarm_size=6", "sim.duration=3", "progress=false",
@@ -76,18 +77,6 @@ def small(optimizer: str = "pso") -> object:
     size = {"pso": "optimizer.swarm_size=8", "random": "optimizer.batch_size=8"}[optimizer]
     return fpid.compose("paper", [f"optimizer={optimizer}", "optimizer.budget=40", size, "sim.duration=2",
                                   "workers=1"])
-
-
-class Stop(Exception):
-    """Raised by a callback to interrupt a tuning run."""
-
-
-def stop_after(count: int):
-    """An on_batch callback that stops the run once count evaluations are done."""
-    def callback(evaluations, best):
-        if evaluations >= count:
-            raise Stop
-    return callback
 
 
 @pytest.mark.parametrize("optimizer", ["pso", "random"])
